@@ -1,0 +1,75 @@
+# Paper preset: Veselov & Sinicyn (2021), Table 1, plus every value the paper does not give.
+# Tags: [Table 1] as printed; [recovered] derived from a printed result; [reconstructed] our choice
+# (see ../README.md, section Model, for which results depend on each).
+# Corners (Table 1 order): 1 fr (x 1.0, y -0.6), 2 fl (1.0, 0.8), 3 rl (-1.4, 0.8), 4 rr (-1.4, -0.6).
+/**:
+  ros__parameters:
+    control_rate_hz: 1000.0            # [reconstructed] control period 1 ms, also the road noise sample time
+    vehicle:
+      body_mass: 1750.5                # M [kg], Table 1
+      roll_inertia: 550.0              # I_x [kg m^2], Table 1 (roll about x, see MODEL.md Frames)
+      pitch_inertia: 1848.0            # I_y [kg m^2], Table 1
+      gravity: 9.81                    # g [m/s^2], [reconstructed] not in Table 1
+      corner_x: [1.0, 1.0, -1.4, -1.4] # x_i [m], Table 1
+      corner_y: [-0.6, 0.8, 0.8, -0.6] # y_i [m], Table 1
+      wheel_mass: 50.0                 # m_i [kg], Table 1
+    strut:
+      arm_l1: 0.2                      # l1 [m], Table 1
+      arm_l2: 0.2                      # l2 [m], Table 1
+      stroke_max: 0.04                 # s_c,max [m], Table 1
+      piston_area: 1.256e-3            # A_c [m^2], Table 1
+      dead_volume: 72.83e-6            # V0 [m^3], Table 1
+      bulk_modulus: 2.0e9              # beta [Pa], Table 1
+      viscous_friction: 0.35           # eta [N s/m], [reconstructed] Table 1's unused "nu = 0.35" read as eta
+      transmission: paper              # G of eq. 3 ("paper") or the virtual-work ratio dl3/ddz ("virtual_work"), [reconstructed]
+    orifice:
+      discharge_coefficient: 0.7       # c, Table 1
+      area: 2.0e-9                     # A [m^2], Table 1
+      oil_density: 870.0               # rho [kg/m^3], Table 1
+      transition_pressure: 1.0e7       # p_cr [Pa], [recovered] reproduces eq. 28's slow eigenvalue -1.45271e-7
+    accumulator:
+      volume: 0.4                      # V_T [m^3], Table 1 read as 0.4 m^3 (reproduces eq. 28)
+      precharge: [4.5e6, 4.5e6, 4.5e6, 4.5e6]  # p_pr [Pa], Table 1; above static pressure at corners 3 and 4 (warned)
+      adiabatic_index: 1.4             # k [-], [reconstructed] diatomic gas, not in Table 1
+    tyre:
+      width: 0.175                     # W [m], Table 1
+      radius: 0.295                    # r_n [m], Table 1
+      pressure: 130.0e3                # p_n [Pa], Table 1
+      volume: 0.03288                  # V_n [m^3], Table 1
+      damping: 1000.0                  # b [N s/m], Table 1
+    bump_stop:
+      stiffness: 2.0e6                 # [N/m] along the cylinder beyond |s_c| = s_c,max, [reconstructed]
+      damping: 2.0e4                   # [N s/m] while in contact, [reconstructed]
+    hysteresis:
+      mu1: 0.8                         # Bouc-Wen elastic share, [reconstructed] mu1 + mu2 = 1
+      mu2: 0.2                         # Bouc-Wen hysteretic share, [reconstructed]
+      gamma: 1.0e-3                    # [1/N^n], [reconstructed] with alpha: h_max = 500 N, loop width about 200 N
+      alpha: 1.0e-3                    # [1/N^n], [reconstructed]
+      exponent: 1.0                    # n [-], [reconstructed]
+    valve:
+      max_flow: 1.0e-3                 # u_max [m^3/s] (60 L/min servo valve), [reconstructed]
+      dead_zone_left: -0.02            # b_l as a fraction of u_max, [reconstructed] spool overlap
+      dead_zone_right: 0.02            # b_r as a fraction of u_max, [reconstructed]
+      dead_zone_slope: 1.0             # m_dz [-], [reconstructed]
+plant:
+  ros__parameters:
+    substeps: 2                        # RK4 substeps per control period, chosen on evidence (bench/integrator_choice.py)
+road_generator:
+  ros__parameters:
+    kind: paper                        # paper | iso8608 | event
+    seed: 1                            # one seed, one road
+    power: 1.0e-2                      # P [W], the paper's noise power (two-sided PSD height of xi)
+    gain: 1.0e-3                       # k_road [m], [reconstructed] P = 1e-4 .. 1 gives about 0.1 mm .. 1 cm RMS
+    cutoff_hz: 30.0                    # f [Hz], eq. 29
+    iso_class: C                       # ISO 8608 class A..H
+    speed: 20.0                        # [m/s] vehicle speed for ISO 8608 and events
+    track_coherence_length: 5.0        # [m] left/right coherence length of ISO 8608 tracks, [reconstructed]
+    event: bump                        # bump | pothole | step | sine_sweep
+    event_height: 0.05                 # [m] bump height, pothole depth (positive), step height, sweep amplitude
+    event_length: 0.5                  # [m] bump and pothole length along the road
+    event_start: 1.0                   # [s] time the front axle reaches the event (sweep start)
+    sweep_start_hz: 0.5                # [Hz] sine sweep start frequency
+    sweep_end_hz: 20.0                 # [Hz] sine sweep end frequency
+metrics:
+  ros__parameters:
+    warmup: 0.5                        # [s] skipped before every metric

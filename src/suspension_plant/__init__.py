@@ -1,0 +1,1 @@
+"""7-DOF car on four pneumohydraulic struts: the plant of the SIL bench (no ROS import)."""

@@ -1,0 +1,24 @@
+"""Tyre with a flat contact patch and adiabatic air (MODEL.md eq. 11 to 14), lift-off included."""
+
+import math
+
+from numba import njit
+
+
+@njit(cache=True)
+def tyre_static_force(deflection, width, radius, pressure, volume):
+    """Contact force L W p_t [N] at deflection Δr = z_r - z_us [m]; 0 off the road."""
+    if deflection <= 0.0:
+        return 0.0
+    d = min(deflection, radius)
+    length = 2.0 * math.sqrt(2.0 * radius * d - d * d)
+    displaced = width * (radius * radius * math.acos((radius - d) / radius) - length * (radius - d) / 2.0)
+    return length * width * pressure * volume / (volume - displaced)
+
+
+@njit(cache=True)
+def tyre_force(deflection, deflection_rate, width, radius, pressure, volume, damping):
+    """Tyre force F_t [N] (eq. 11): a tyre only pushes, and not at all while off the road."""
+    if deflection <= 0.0:
+        return 0.0
+    return max(0.0, tyre_static_force(deflection, width, radius, pressure, volume) + damping * deflection_rate)

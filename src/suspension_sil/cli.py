@@ -1,0 +1,5 @@
+"""The `suspension-sil` command."""
+
+
+def main(argv=None):
+    raise SystemExit("not yet")

@@ -1,0 +1,342 @@
+"""Loading and validating the configuration: a preset, then params files, then ``--set`` overlays.
+
+Files are ROS 2 parameter YAML (see `schema`), so the ROS nodes read the very same files. Every
+problem is refused with one `ConfigError` naming the source (file or ``--set``) and the key; a
+physically odd but usable configuration (precharge above static pressure) loads with a
+`ConfigWarning`.
+"""
+
+import difflib
+import re
+import warnings
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+from suspension_plant import equilibrium, model, parameters
+from suspension_plant.corners import CORNERS
+
+from . import schema
+from .schema import SHARED
+
+#: presets shipped with the repository (the project is installed editable)
+CONFIG_DIR = Path(__file__).resolve().parents[2] / "config"
+_REPO_ROOT = CONFIG_DIR.parent
+
+
+class ConfigError(ValueError):
+    """A configuration that cannot be used; the message names the source and the key."""
+
+
+class ConfigWarning(UserWarning):
+    """A configuration that loads but deserves a look (e.g. precharge above static pressure)."""
+
+
+class _Loader(yaml.SafeLoader):
+    """SafeLoader that reads floats as YAML 1.2 and ROS 2 do, and refuses duplicate keys.
+
+    YAML 1.1 (PyYAML) needs a dot and a signed exponent, so ``1e-3`` and ``4.5e6`` would load as
+    strings while ROS 2 reads them as doubles. A duplicate key would silently drop a value.
+    """
+
+    yaml_implicit_resolvers = {
+        first: [(tag, rx) for tag, rx in resolvers if tag != "tag:yaml.org,2002:float"]
+        for first, resolvers in yaml.SafeLoader.yaml_implicit_resolvers.items()}
+
+    def construct_mapping(self, node, deep=False):
+        seen = set()
+        for key_node, _ in node.value:
+            key = self.construct_object(key_node, deep=deep)
+            if key in seen:
+                raise yaml.constructor.ConstructorError(
+                    "while constructing a mapping", node.start_mark,
+                    f"found duplicate key {key!r}", key_node.start_mark)
+            seen.add(key)
+        return super().construct_mapping(node, deep)
+
+
+# registered after the int resolver, so plain integers stay integers
+_Loader.add_implicit_resolver(
+    "tag:yaml.org,2002:float",
+    re.compile(r"""^(?:[-+]?(?:[0-9]+\.[0-9]*|\.[0-9]+)(?:[eE][-+]?[0-9]+)?
+                    |[-+]?[0-9]+[eE][-+]?[0-9]+
+                    |[-+]?\.(?:inf|Inf|INF)
+                    |\.(?:nan|NaN|NAN))$""", re.X),
+    list("-+0123456789."))
+
+
+class _Dumper(yaml.SafeDumper):
+    """Block-style mappings as in the hand-written presets, per-corner lists on one line."""
+
+
+_Dumper.add_representer(
+    list, lambda dumper, data: dumper.represent_sequence("tag:yaml.org,2002:seq", data, flow_style=True))
+
+
+@dataclass
+class Config:
+    """A validated configuration.
+
+    ``shared``: flat {dotted key: value} of the ``/**`` section (what `suspension_plant.parameters.pack`
+    takes); ``nodes``: {node name: flat dict}; ``sources``: where the values came from, in layer
+    order; ``warnings``: the messages of the warnings emitted while loading.
+    """
+
+    shared: dict
+    nodes: dict
+    sources: list = field(default_factory=list)
+    warnings: list = field(default_factory=list)
+
+    def section(self, name):
+        """A copy of one section's flat dict: ``"/**"`` (or ``"shared"``) or a node name."""
+        if name in (SHARED, "shared"):
+            return dict(self.shared)
+        if name in self.nodes:
+            return dict(self.nodes[name])
+        raise KeyError(f"unknown section {name!r}; known: {', '.join(schema.SECTIONS)}")
+
+    def node_parameters(self, node):
+        """What node ``node`` sees under ROS 2: the shared parameters plus its own section."""
+        return {**self.shared, **self.section(node)}
+
+    def __getitem__(self, name):
+        """A value by qualified (``--set``) name, e.g. ``config["road_generator.power"]``."""
+        section, key = schema.split_qualified(name)
+        return self.section(section)[key]
+
+    def flat(self):
+        """{qualified name: value} of every parameter, for run metadata (each is a valid --set)."""
+        out = {}
+        for section in schema.SECTIONS:
+            for key, value in self.section(section).items():
+                out[schema.qualified(section, key)] = value
+        return out
+
+    def to_ros_dict(self):
+        """The nested ROS 2 parameter structure {section: {"ros__parameters": {...}}}."""
+        return {section: {"ros__parameters": _nest(self.section(section))}
+                for section in schema.SECTIONS}
+
+    def to_ros_yaml(self):
+        """The full parameter set as ROS 2 parameter YAML (loads back as a complete preset)."""
+        header = "".join(f"# from {source}\n" for source in self.sources)
+        body = yaml.dump(self.to_ros_dict(), Dumper=_Dumper, sort_keys=False)
+        return header + body
+
+
+def available_presets(config_dir=None):
+    """Names of the presets in ``config_dir`` (default: the repository's ``config/``)."""
+    return sorted(p.stem for p in Path(config_dir or CONFIG_DIR).glob("*.yaml"))
+
+
+def load_config(preset="paper", params_files=(), sets=(), config_dir=None):
+    """Load a preset, overlay params files then ``--set`` strings, validate, and return a Config.
+
+    ``preset``: a preset name (``paper``, ``realistic``: ``<config_dir>/<name>.yaml``) or a path to
+    a complete ROS 2 parameter YAML. ``params_files``: paths of partial overlays, applied in order.
+    ``sets``: ``"key=value"`` strings applied last; a key whose first component is a node section
+    (``road_generator.power=0.1``) targets that node, any other the shared section
+    (``vehicle.body_mass=1800``); the value is YAML (``1e-3``, ``[1, 2, 3, 4]``, ``paper``).
+    Raises ConfigError on the first problem; warns (ConfigWarning) for each corner whose
+    accumulator precharge exceeds its static cylinder pressure.
+    """
+    if isinstance(params_files, (str, Path)):
+        params_files = (params_files,)
+    if isinstance(sets, str):
+        sets = (sets,)
+    values = {section: {} for section in schema.SECTIONS}
+    origin = {}  # qualified name -> source of its current value
+    sources = []
+
+    def apply(layer, source):
+        sources.append(source)
+        for section, key, value in layer:
+            values[section][key] = value
+            origin[schema.qualified(section, key)] = source
+
+    path, source = _preset_path(preset, config_dir)
+    apply(_file_layer(path, source), source)
+    missing = [p.name for p in schema.PARAMETERS if p.key not in values[p.section]]
+    if missing:
+        raise ConfigError(f"{source}: a preset must set every parameter (partial files go in "
+                          f"--params-file); missing {len(missing)}: {', '.join(missing)}")
+    for params_file in params_files:
+        source = _display(Path(params_file))
+        apply(_file_layer(Path(params_file), source), source)
+    for text in sets:
+        source = f"--set {text}"
+        apply([_set_entry(text, source)], source)
+
+    # table order, whatever order the files used, so dumps and metadata read the same every time
+    ordered = {s: {k: values[s][k] for k in schema.params(s)} for s in schema.SECTIONS}
+    config = Config(shared=ordered[SHARED],
+                    nodes={s: ordered[s] for s in schema.NODE_SECTIONS}, sources=sources)
+    _cross_check(config, origin, sources)
+    for message in _precharge_warnings(config, origin, sources):
+        warnings.warn(message, ConfigWarning, stacklevel=2)
+        config.warnings.append(message)
+    return config
+
+
+def _preset_path(preset, config_dir):
+    text = str(preset)
+    if isinstance(preset, Path) or "/" in text or "\\" in text or text.endswith((".yaml", ".yml")):
+        return Path(preset), _display(Path(preset))
+    path = Path(config_dir or CONFIG_DIR) / f"{text}.yaml"
+    if not path.is_file():
+        known = ", ".join(available_presets(config_dir)) or "none"
+        raise ConfigError(f"unknown preset {text!r}: known presets {known} "
+                          f"(or give the path of a YAML file)")
+    return path, _display(path)
+
+
+def _display(path):
+    # repository files by their relative name, so no machine path lands in run metadata
+    try:
+        return path.resolve().relative_to(_REPO_ROOT).as_posix()
+    except ValueError:
+        return str(path)
+
+
+def _file_layer(path, source):
+    """[(section, key, value)] of one parameter file, each value validated."""
+    if not path.is_file():
+        raise ConfigError(f"{source}: no such file")
+    try:
+        doc = yaml.load(path.read_text(), Loader=_Loader)
+    except yaml.YAMLError as exc:
+        raise ConfigError(f"{source}: invalid YAML{_yaml_problem(exc)}") from None
+    if doc is None:
+        return []
+    if not isinstance(doc, dict):
+        raise ConfigError(f"{source}: expected a mapping of sections "
+                          f"({', '.join(schema.SECTIONS)}) to {{ros__parameters: ...}}")
+    layer = []
+    for section, body in doc.items():
+        if section not in schema.SECTIONS:
+            close = difflib.get_close_matches(str(section), schema.SECTIONS, n=1)
+            hint = f"; did you mean {close[0]!r}?" if close else ""
+            raise ConfigError(f"{source}: unknown section {section!r} (known: "
+                              f"{', '.join(schema.SECTIONS)}){hint}")
+        if not isinstance(body, dict) or set(body) != {"ros__parameters"}:
+            raise ConfigError(f"{source}: section {section!r} must be a mapping with the single "
+                              f"key 'ros__parameters'")
+        tree = body["ros__parameters"] or {}
+        if not isinstance(tree, dict):
+            raise ConfigError(f"{source}: section {section!r}: ros__parameters must be a mapping")
+        for key, value in _flatten(tree, source, section):
+            layer.append((section, key, _validated(section, key, value, source)))
+    return layer
+
+
+def _yaml_problem(exc):
+    mark = getattr(exc, "problem_mark", None)
+    if mark is None or not getattr(exc, "problem", None):
+        return f": {exc}"
+    return f" at line {mark.line + 1}, column {mark.column + 1}: {exc.problem}"
+
+
+def _flatten(tree, source, section, prefix=""):
+    # ROS 2 joins nested names with dots; a dotted key written flat is the same parameter
+    seen = set()
+    for name, value in tree.items():
+        if not isinstance(name, str):
+            raise ConfigError(f"{source}: section {section!r}: key {name!r} is not a string")
+        key = prefix + name
+        if isinstance(value, dict):
+            yield from _flatten(value, source, section, key + ".")
+            continue
+        if key in seen:
+            raise ConfigError(f"{source}: {schema.qualified(section, key)}: set twice")
+        seen.add(key)
+        yield key, value
+
+
+def _set_entry(text, source):
+    """(section, key, value) of one ``key=value`` string."""
+    name, eq, raw = text.partition("=")
+    name = name.strip()
+    if not eq or not name:
+        raise ConfigError(f"{source}: expected key=value, e.g. vehicle.body_mass=1800")
+    try:
+        value = yaml.load(raw, Loader=_Loader)
+    except yaml.YAMLError as exc:
+        raise ConfigError(f"{source}: value is not valid YAML{_yaml_problem(exc)}") from None
+    section, key = schema.split_qualified(name)
+    return section, key, _validated(section, key, value, source)
+
+
+def _validated(section, key, value, source):
+    param = schema.lookup(section, key)
+    name = schema.qualified(section, key)
+    if param is None:
+        raise ConfigError(f"{source}: {name}: unknown key{_suggestion(section, key, source)}")
+    try:
+        return param.normalise(value)
+    except ValueError as exc:
+        raise ConfigError(f"{source}: {name}: {exc}") from None
+
+
+def _suggestion(section, key, source):
+    on_command_line = source.startswith("--set")
+    elsewhere = [p for p in schema.PARAMETERS if p.key == key and p.section != section]
+    if elsewhere and not on_command_line:
+        return f"; it belongs in section {elsewhere[0].section!r}"
+    if elsewhere:
+        return f"; did you mean {elsewhere[0].name!r}?"
+    if on_command_line:
+        close = difflib.get_close_matches(schema.qualified(section, key),
+                                          [p.name for p in schema.PARAMETERS], n=1)
+        return f"; did you mean {close[0]!r}?" if close else ""
+    close = difflib.get_close_matches(key, list(schema.params(section)), n=1)
+    return f"; did you mean {close[0]!r}?" if close else ""
+
+
+def _cross_check(config, origin, sources):
+    flat = config.flat()
+    for check in schema.CROSS_CHECKS:
+        got = [flat[name] for name in check.names]
+        if check.test(*got):
+            continue
+        # blame the latest layer that touched one of the keys, and say where the others came from
+        primary = max((origin[name] for name in check.names), key=sources.index)
+        others = {}
+        for name in check.names:
+            if origin[name] != primary:
+                others.setdefault(origin[name], []).append(name)
+        where = "".join(f" ({', '.join(names)} from {src})" for src, names in others.items())
+        values = ", ".join(f"{name} = {value!r}" for name, value in zip(check.names, got))
+        raise ConfigError(f"{primary}: {', '.join(check.names)}: requires {check.requirement}; "
+                          f"got {values}{where}")
+
+
+def _precharge_warnings(config, origin, sources):
+    """Messages for each corner whose precharge is above its static cylinder pressure.
+
+    Its gas volume at rest would then exceed V_T (MODEL.md: the paper preset's corners 3 and 4).
+    """
+    try:
+        state, _ = equilibrium.static_state(parameters.pack(config.shared))
+    except (ValueError, np.linalg.LinAlgError) as exc:
+        raise ConfigError(f"{' + '.join(sources)}: no static equilibrium on a flat road: "
+                          f"{exc}") from None
+    pressures = state[model.CYL_P:model.CYL_P + len(CORNERS)]
+    precharges = config.shared["accumulator.precharge"]
+    source = origin["accumulator.precharge"]
+    return [f"{source}: accumulator.precharge: corner {i + 1} ({CORNERS[i]}): precharge "
+            f"{pre / 1e6:.4g} MPa is above the static cylinder pressure {p / 1e6:.4g} MPa, so "
+            f"its gas volume at rest would exceed accumulator.volume (V_T); loaded anyway"
+            for i, (pre, p) in enumerate(zip(precharges, pressures)) if pre > p]
+
+
+def _nest(flat):
+    tree = {}
+    for key, value in flat.items():
+        *parents, leaf = key.split(".")
+        node = tree
+        for name in parents:
+            node = node.setdefault(name, {})
+        node[leaf] = value
+    return tree

@@ -1,0 +1,274 @@
+"""Configuration: presets, overlays, --set, refusals and the precharge warning."""
+
+import copy
+import warnings
+
+import pytest
+import yaml
+
+from suspension_plant import parameters
+from suspension_sil import schema
+from suspension_sil.config import ConfigError, ConfigWarning, available_presets, load_config
+
+# the paper preset warns on every load; the tests that care record warnings themselves
+pytestmark = pytest.mark.filterwarnings("ignore::suspension_sil.config.ConfigWarning")
+
+# corners whose precharge is above static pressure, per preset (MODEL.md: paper's 3 and 4)
+EXPECTED_WARNED_CORNERS = {"paper": [3, 4]}
+
+
+def write(tmp_path, name, content):
+    """A YAML file in tmp_path from a dict (dumped) or a string (verbatim)."""
+    path = tmp_path / name
+    path.write_text(content if isinstance(content, str) else yaml.safe_dump(content))
+    return path
+
+
+def paper_doc():
+    """The paper preset as a nested ROS 2 parameter dict, to derive broken presets from."""
+    return copy.deepcopy(load_config("paper").to_ros_dict())
+
+
+def refused(*args, match=(), **kwargs):
+    """The message of the ConfigError that load_config raises; checks it names every `match`."""
+    with pytest.raises(ConfigError) as info:
+        load_config(*args, **kwargs)
+    message = str(info.value)
+    for text in match:
+        assert str(text) in message, message
+    return message
+
+
+# ---- presets
+
+@pytest.mark.parametrize("preset", available_presets())
+def test_preset_loads_with_expected_warnings(preset):
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        config = load_config(preset)
+    ours = [w for w in caught if issubclass(w.category, ConfigWarning)]
+    assert [str(w.message) for w in ours] == config.warnings
+    expected = EXPECTED_WARNED_CORNERS.get(preset, [])
+    assert len(config.warnings) == len(expected)
+    for corner, message in zip(expected, config.warnings):
+        assert f"corner {corner}" in message and "accumulator.precharge" in message
+    assert set(config.flat()) == {p.name for p in schema.PARAMETERS}
+
+
+def test_paper_values_are_table_1():
+    config = load_config("paper")
+    shared = config.shared
+    assert shared["vehicle.body_mass"] == 1750.5
+    assert shared["vehicle.roll_inertia"] == 550.0
+    assert shared["vehicle.pitch_inertia"] == 1848.0
+    assert shared["vehicle.corner_x"] == [1.0, 1.0, -1.4, -1.4]
+    assert shared["vehicle.corner_y"] == [-0.6, 0.8, 0.8, -0.6]
+    assert shared["strut.piston_area"] == 1.256e-3
+    assert shared["strut.dead_volume"] == 72.83e-6
+    # written "2.0e9" and "4.5e6": YAML 1.1 would read these as strings
+    assert shared["strut.bulk_modulus"] == 2.0e9
+    assert shared["accumulator.precharge"] == [4.5e6] * 4
+    assert shared["tyre.pressure"] == 130.0e3
+    assert config["plant.substeps"] == 2 and isinstance(config["plant.substeps"], int)
+    assert config["road_generator.iso_class"] == "C"
+    assert config.sources == ["config/paper.yaml"]
+
+
+def test_paper_warning_names_corner_precharge_and_static_pressure():
+    with pytest.warns(ConfigWarning) as caught:
+        load_config("paper")
+    messages = [str(w.message) for w in caught]
+    assert len(messages) == 2
+    assert "corner 3 (rl)" in messages[0] and "3.366 MPa" in messages[0]
+    assert "corner 4 (rr)" in messages[1] and "4.418 MPa" in messages[1]
+    assert all("precharge 4.5 MPa" in m for m in messages)
+
+
+def test_precharge_warning_follows_the_config():
+    assert load_config(sets=["accumulator.precharge=[3e6, 3e6, 3e6, 3e6]"]).warnings == []
+    config = load_config(sets=["accumulator.precharge=[9e6, 3e6, 3e6, 3e6]"])
+    assert len(config.warnings) == 1 and "corner 1 (fr)" in config.warnings[0]
+    assert "--set accumulator.precharge" in config.warnings[0]
+
+
+def test_plant_keys_are_all_declared():
+    assert set(parameters.PLANT_KEYS) <= set(schema.params(schema.SHARED))
+    assert all(p.description and p.type in schema.ROS_TYPE for p in schema.PARAMETERS)
+
+
+def test_unknown_preset_name():
+    refused("no_such_preset", match=["no_such_preset", "paper"])
+
+
+# ---- overlays
+
+def test_set_targets_shared_and_node_sections():
+    config = load_config(sets=["vehicle.body_mass=1800", "control_rate_hz=500",
+                               "road_generator.power=0.1", "orifice.area=1e-9",
+                               "vehicle.corner_x=[1,1,-1.5,-1.5]", "road_generator.kind=iso8608",
+                               "plant.substeps=4"])
+    assert config.shared["vehicle.body_mass"] == 1800.0
+    assert isinstance(config.shared["vehicle.body_mass"], float)  # an int is taken as a float
+    assert config.shared["control_rate_hz"] == 500.0
+    assert config.shared["orifice.area"] == 1e-9
+    assert config.shared["vehicle.corner_x"] == [1.0, 1.0, -1.5, -1.5]
+    assert config.section("road_generator")["power"] == 0.1
+    assert config.section("road_generator")["kind"] == "iso8608"
+    assert config.section("plant")["substeps"] == 4
+    assert config.node_parameters("plant")["vehicle.body_mass"] == 1800.0
+    assert config.sources[-1] == "--set plant.substeps=4"
+
+
+def test_partial_params_file_overlays(tmp_path):
+    overlay = write(tmp_path, "overlay.yaml", {
+        "/**": {"ros__parameters": {"vehicle": {"body_mass": 1600}, "strut.transmission": "virtual_work"}},
+        "metrics": {"ros__parameters": {"warmup": 2}}})
+    paper = load_config("paper")
+    config = load_config("paper", params_files=[overlay], sets=["metrics.warmup=3"])
+    assert config.shared["vehicle.body_mass"] == 1600.0
+    assert config.shared["strut.transmission"] == "virtual_work"
+    assert config["metrics.warmup"] == 3.0  # --set comes after the params file
+    changed = {k for k in paper.flat() if paper.flat()[k] != config.flat()[k]}
+    assert changed == {"vehicle.body_mass", "strut.transmission", "metrics.warmup"}
+    assert config.sources == ["config/paper.yaml", str(overlay), "--set metrics.warmup=3"]
+
+
+def test_floats_without_a_dot_or_exponent_sign(tmp_path):
+    # YAML 1.1 reads 1e-3 and 5e2 as strings; ROS 2 reads them as doubles, and so must we
+    path = write(tmp_path, "floats.yaml", "road_generator:\n  ros__parameters:\n"
+                                          "    power: 1e-3\n    gain: 5E-4\n    speed: 2e1\n")
+    config = load_config(params_files=[path])
+    assert (config["road_generator.power"], config["road_generator.gain"],
+            config["road_generator.speed"]) == (1e-3, 5e-4, 20.0)
+
+
+def test_preset_from_another_config_dir(tmp_path):
+    (tmp_path / "custom.yaml").write_text(load_config("paper").to_ros_yaml())
+    assert available_presets(tmp_path) == ["custom"]
+    assert load_config("custom", config_dir=tmp_path).flat() == load_config("paper").flat()
+
+
+def test_round_trip_through_ros_yaml(tmp_path):
+    config = load_config("paper", sets=["road_generator.seed=7", "vehicle.gravity=9.8"])
+    dumped = write(tmp_path, "dump.yaml", config.to_ros_yaml())
+    again = load_config(dumped)
+    assert again.flat() == config.flat()
+    assert {k: type(v) for k, v in again.flat().items()} == {k: type(v) for k, v in config.flat().items()}
+    assert again.warnings == [w.replace("config/paper.yaml", str(dumped)) for w in config.warnings]
+
+
+# ---- refusals: one ConfigError naming the source and the key
+
+def test_unknown_key_in_file_suggests_the_closest(tmp_path):
+    path = write(tmp_path, "typo.yaml", {"/**": {"ros__parameters": {"vehicle": {"body_mas": 1800.0}}}})
+    refused(params_files=[path], match=[path, "vehicle.body_mas", "did you mean 'vehicle.body_mass'"])
+
+
+def test_shared_key_in_a_node_section_is_refused(tmp_path):
+    path = write(tmp_path, "misplaced.yaml", {"plant": {"ros__parameters": {"vehicle": {"body_mass": 1.0}}}})
+    refused(params_files=[path], match=[path, "plant.vehicle.body_mass", "belongs in section '/**'"])
+
+
+def test_unknown_key_in_set_suggests_the_closest():
+    refused(sets=["road_generator.powr=0.1"], match=["--set road_generator.powr=0.1",
+                                                      "did you mean 'road_generator.power'"])
+    refused(sets=["power=0.1"], match=["--set power=0.1", "did you mean 'road_generator.power'"])
+
+
+def test_missing_key_in_preset(tmp_path):
+    doc = paper_doc()
+    del doc["/**"]["ros__parameters"]["tyre"]["damping"]
+    del doc["metrics"]
+    path = write(tmp_path, "incomplete.yaml", doc)
+    refused(path, match=[path, "missing 2", "tyre.damping", "metrics.warmup"])
+
+
+@pytest.mark.parametrize("assignment, problem", [
+    ("vehicle.body_mass=heavy", "expected a number"),
+    ("vehicle.body_mass=true", "expected a number"),
+    ("vehicle.body_mass=.nan", "finite"),
+    ("vehicle.corner_x=[1, 1, -1.4]", "list of 4"),
+    ("vehicle.corner_x=[1, 1, -1.4, x]", "element 4"),
+    ("accumulator.precharge=1e6", "list of 4"),
+    ("plant.substeps=2.5", "expected an integer"),
+    ("road_generator.seed=true", "expected an integer"),
+    ("road_generator.kind=3", "expected a string"),
+])
+def test_wrong_type(assignment, problem):
+    refused(sets=[assignment], match=[f"--set {assignment}", assignment.split("=")[0], problem])
+
+
+@pytest.mark.parametrize("assignment, problem", [
+    ("vehicle.body_mass=0", "> 0"),
+    ("strut.stroke_max=-0.01", "> 0"),
+    ("control_rate_hz=0", "> 0"),
+    ("accumulator.precharge=[4.5e6, 0, 4.5e6, 4.5e6]", "element 2"),
+    ("hysteresis.mu1=-0.1", ">= 0"),
+    ("hysteresis.exponent=0.5", ">= 1"),
+    ("valve.max_flow=0", "> 0"),
+    ("valve.dead_zone_left=0.01", "in [-1, 0]"),
+    ("valve.dead_zone_right=1.5", "in [0, 1]"),
+    ("valve.dead_zone_slope=0", "> 0"),
+    ("plant.substeps=0", ">= 1"),
+    ("road_generator.power=-1e-3", ">= 0"),
+    ("road_generator.seed=-1", ">= 0"),
+    ("metrics.warmup=-0.1", ">= 0"),
+    ("strut.transmission=ideal", "one of paper, virtual_work"),
+    ("road_generator.kind=flat", "one of paper, iso8608, event"),
+    ("road_generator.iso_class=Z", "one of A, B"),
+    ("road_generator.event=ramp", "one of bump, pothole, step, sine_sweep"),
+])
+def test_out_of_range(assignment, problem):
+    refused(sets=[assignment], match=[f"--set {assignment}", assignment.split("=")[0], problem])
+
+
+def test_out_of_range_in_file(tmp_path):
+    path = write(tmp_path, "negative.yaml", {"road_generator": {"ros__parameters": {"speed": -5.0}}})
+    refused(params_files=[path], match=[path, "road_generator.speed", "> 0", "-5.0"])
+
+
+def test_cross_field_dead_volume(tmp_path):
+    path = write(tmp_path, "small_v0.yaml", {"/**": {"ros__parameters": {"strut": {"dead_volume": 1e-5}}}})
+    refused(params_files=[path], match=[path, "strut.dead_volume", "strut.piston_area * strut.stroke_max",
+                                        "strut.piston_area, strut.stroke_max from config/paper.yaml"])
+
+
+def test_cross_field_mu_sum():
+    refused(sets=["hysteresis.mu1=0.7"], match=["--set hysteresis.mu1=0.7", "hysteresis.mu1 + hysteresis.mu2 = 1"])
+    config = load_config(sets=["hysteresis.mu1=0.7", "hysteresis.mu2=0.3"])
+    assert config.shared["hysteresis.mu2"] == 0.3
+
+
+def test_cross_field_sweep_order():
+    refused(sets=["road_generator.sweep_start_hz=20"],
+            match=["--set road_generator.sweep_start_hz=20", "sweep_start_hz < road_generator.sweep_end_hz"])
+
+
+def test_no_static_equilibrium_is_refused():
+    refused(sets=["strut.stroke_max=0.01"], match=["--set strut.stroke_max=0.01", "static equilibrium",
+                                                   "corner 1", "s_c,max"])
+    # a load the tyres cannot carry at any deflection
+    refused(sets=["vehicle.body_mass=20000"], match=["--set vehicle.body_mass=20000", "static equilibrium"])
+
+
+@pytest.mark.parametrize("text, problem", [
+    ("/**:\n  ros__parameters:\n    vehicle: {body_mass: 1800\n", "invalid YAML"),
+    ("/**:\n  ros__parameters:\n    control_rate_hz: 1.0\n    control_rate_hz: 2.0\n", "duplicate key"),
+    ("- 1\n- 2\n", "expected a mapping of sections"),
+    ("plant: 3\n", "section 'plant' must be a mapping"),
+    ("plant:\n  substeps: 3\n", "single key 'ros__parameters'"),
+    ("plant:\n  ros__parameters: [1, 2]\n", "ros__parameters must be a mapping"),
+    ("plnat:\n  ros__parameters:\n    substeps: 3\n", "did you mean 'plant'"),
+])
+def test_malformed_file(tmp_path, text, problem):
+    path = write(tmp_path, "bad.yaml", text)
+    refused(params_files=[path], match=[path, problem])
+
+
+def test_missing_files(tmp_path):
+    refused(params_files=[tmp_path / "absent.yaml"], match=[tmp_path / "absent.yaml", "no such file"])
+    refused(tmp_path / "absent.yaml", match=[tmp_path / "absent.yaml", "no such file"])
+
+
+def test_set_needs_key_and_value():
+    refused(sets=["vehicle.body_mass"], match=["--set vehicle.body_mass", "key=value"])
