@@ -48,18 +48,18 @@
       exponent: 1.0                    # n [-], [reconstructed]
     valve:
       max_flow: 1.0e-3                 # u_max [m^3/s] (60 L/min servo valve), [reconstructed]
-      dead_zone_left: -0.02            # b_l as a fraction of u_max, [reconstructed] spool overlap
-      dead_zone_right: 0.02            # b_r as a fraction of u_max, [reconstructed]
+      dead_zone_left: -0.002           # b_l as a fraction of u_max, [reconstructed] near-zero-lap servo valve overlap
+      dead_zone_right: 0.002           # b_r as a fraction of u_max, [reconstructed]
       dead_zone_slope: 1.0             # m_dz [-], [reconstructed]
 plant:
   ros__parameters:
-    substeps: 2                        # RK4 substeps per control period, chosen on evidence (bench/integrator_choice.py)
+    substeps: 3                  # RK4 substeps per control period, chosen on evidence (bench/integrator_choice.py)
 road_generator:
   ros__parameters:
     kind: paper                        # paper | iso8608 | event
     seed: 1                            # one seed, one road
     power: 1.0e-2                      # P [W], the paper's noise power (two-sided PSD height of xi)
-    gain: 1.0e-3                       # k_road [m], [reconstructed] P = 1e-4 .. 1 gives about 0.1 mm .. 1 cm RMS
+    gain: 5.0e-5                       # k_road [m], [reconstructed] largest round gain at which the passive paper car survives P = 1 (see README)
     cutoff_hz: 30.0                    # f [Hz], eq. 29
     iso_class: C                       # ISO 8608 class A..H
     speed: 20.0                        # [m/s] vehicle speed for ISO 8608 and events

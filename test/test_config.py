@@ -69,7 +69,7 @@ def test_paper_values_are_table_1():
     assert shared["strut.bulk_modulus"] == 2.0e9
     assert shared["accumulator.precharge"] == [4.5e6] * 4
     assert shared["tyre.pressure"] == 130.0e3
-    assert config["plant.substeps"] == 2 and isinstance(config["plant.substeps"], int)
+    assert config["plant.substeps"] == 3 and isinstance(config["plant.substeps"], int)
     assert config["road_generator.iso_class"] == "C"
     assert config.sources == ["config/paper.yaml"]
 

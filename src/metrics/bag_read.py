@@ -13,10 +13,9 @@ import os
 import struct
 from typing import Any, NamedTuple
 
-from mcap.exceptions import McapError
 from mcap.opcode import Opcode
 from mcap.reader import make_reader
-from mcap.records import Channel, Chunk, Footer, Message, Metadata, Schema
+from mcap.records import Channel, Chunk, Message, Metadata, Schema
 from mcap.stream_reader import StreamReader, breakup_chunk
 
 MCAP_MAGIC = b"\x89MCAP0\r\n"
@@ -69,6 +68,10 @@ class RawBagMessage(NamedTuple):
 def _open_bag(path):
     """Open `path` for reading; returns (file, complete) where complete means a footer is there."""
     path = os.fspath(path)
+    if os.path.isdir(path):
+        inside = sorted(n for n in os.listdir(path) if n.endswith(".mcap"))
+        raise BagNotFoundError(f"{path} is a directory; give the .mcap file itself"
+                               + (f" (it holds {', '.join(inside)})" if inside else ""))
     if not os.path.isfile(path):
         raise BagNotFoundError(f"bag file not found: {path}")
     f = open(path, "rb")
@@ -133,26 +136,31 @@ class RecordScanner:
             if opcode == 0 or length > size - f.tell():
                 return
             body = f.read(length)
-            records = _parse_record(prefix + body)
+            records = _parse_record(opcode, prefix + body)
             if records is None:
                 return
             self.good_end = f.tell()
             yield from records
             if opcode == Opcode.FOOTER:
+                if f.read(len(MCAP_MAGIC)) == MCAP_MAGIC:
+                    self.good_end = f.tell()
                 self.reached_footer = True
                 return
 
 
-def _parse_record(raw):
+_KNOWN_OPCODES = frozenset(int(op) for op in Opcode)
+
+
+def _parse_record(opcode, raw):
     """The records in one top-level record (several for a chunk), or None if it cannot be parsed."""
+    if opcode not in _KNOWN_OPCODES:
+        return []  # user-defined or newer records: skipped, as the MCAP spec asks
     try:
-        record = next(iter(StreamReader(io.BytesIO(raw), skip_magic=True, emit_chunks=True).records), None)
+        record = next(iter(StreamReader(io.BytesIO(raw), skip_magic=True, emit_chunks=True).records))
         if isinstance(record, Chunk):
             return breakup_chunk(record, validate_crc=True)
-        return [] if record is None else [record]
-    except McapError:
-        return []  # an opcode mcap does not know: skipped, as the spec asks
-    except Exception:  # noqa: BLE001 - a torn record can fail in any decoder; nothing after it is trustworthy
+        return [record]
+    except Exception:  # a damaged record can fail in any decoder; nothing after it is trustworthy
         return None
 
 
@@ -222,16 +230,15 @@ class _Contents:
         self._reader = None
         self.summary = None
         if self.complete:
+            self._f.seek(0)
             self._reader = make_reader(self._f)
             self.summary = self._reader.get_summary()
         elif not allow_truncated:
             raise TruncatedBagError(truncated_message(self.path))
         if self.summary is None:  # truncated, or complete but written without a summary
             _, self.schemas, self.channels, self._scanned_metadata = scan_bag(self._f)
-            self.statistics = None
         else:
             self.schemas, self.channels = self.summary.schemas, self.summary.channels
-            self.statistics = self.summary.statistics
 
     def type_of(self, channel):
         schema = self.schemas.get(channel.schema_id)
@@ -248,9 +255,8 @@ class _Contents:
         present = self.topics()
         missing = [t for t in wanted if t not in present]
         if missing:
-            raise TopicNotInBagError(
-                f"topic(s) {', '.join(missing)} not in {self.path}; it has: {', '.join(sorted(present)) or 'no topics'}"
-            )
+            listing = ", ".join(sorted(present)) or "no topics"
+            raise TopicNotInBagError(f"topic(s) {', '.join(missing)} not in {self.path}; it has: {listing}")
         return [c for c in self.channels.values() if c.topic in wanted]
 
     def messages(self, channels):

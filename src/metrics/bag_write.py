@@ -152,7 +152,8 @@ _YamlCppStyleDumper.add_representer(
 
 
 def dump_yaml(data):
-    return yaml.dump(data, Dumper=_YamlCppStyleDumper, sort_keys=False, default_flow_style=False, width=1 << 16).rstrip("\n")
+    text = yaml.dump(data, Dumper=_YamlCppStyleDumper, sort_keys=False, default_flow_style=False, width=1 << 16)
+    return text.rstrip("\n")
 
 
 def _rmw_time(nanoseconds):
@@ -294,12 +295,16 @@ class BagWriter:
         # A recorder's flush timer and its subscription callbacks may run on different threads.
         self._lock = threading.Lock()
         self._file = open(self.path, "wb")
-        self._writer = Writer(self._file, chunk_size=chunk_size, compression=_COMPRESSION[compression],
-                              index_types=INDEX_TYPES)
-        self._writer.start(profile=Profile.ROS2, library=f"suspension-sil {LIBRARY_IDENTIFIER}")
-        if metadata is not None:
-            self._writer.add_metadata(self._metadata_name, self._metadata)
-        self._file.flush()  # header and metadata on disk now: even an early kill leaves a valid prefix
+        try:
+            self._writer = Writer(self._file, chunk_size=chunk_size, compression=_COMPRESSION[compression],
+                                  index_types=INDEX_TYPES)
+            self._writer.start(profile=Profile.ROS2, library=f"suspension-sil {LIBRARY_IDENTIFIER}")
+            if metadata is not None:
+                self._writer.add_metadata(self._metadata_name, self._metadata)
+            self._file.flush()  # header and metadata on disk now: even an early kill leaves a valid prefix
+        except BaseException:
+            self._file.close()
+            raise
 
     @property
     def counts(self):
@@ -319,12 +324,13 @@ class BagWriter:
         hash_string = type_hash(type_name)
         if hash_string is not None:
             channel_metadata["topic_type_hash"] = hash_string
-        self._register(name, type_name, SchemaEncoding.ROS2, message_definition(type_name).encode(),
-                       MessageEncoding.CDR, channel_metadata, offered)
+        self.add_raw_topic(name, type_name, SchemaEncoding.ROS2, message_definition(type_name).encode(),
+                           MessageEncoding.CDR, channel_metadata, offered)
 
-    def _register(self, name, type_name, schema_encoding, schema_data, message_encoding, channel_metadata,
-                  offered_qos=None):
-        """Register a topic from its stored parts (also how recovery copies topics verbatim)."""
+    def add_raw_topic(self, name, type_name, schema_encoding, schema_data, message_encoding, channel_metadata,
+                      offered_qos=None):
+        """Register a topic from the parts another MCAP file stores (schema, channel metadata), taken
+        verbatim: how recovery copies topics. An empty type_name means a channel without schema."""
         with self._lock:
             self._check_open()
             known = self._topics.get(name)
@@ -349,12 +355,16 @@ class BagWriter:
         """Append one message as received. log time = receive time, publish time = send time
         (defaults to the log time); both in nanoseconds."""
         log_time_ns = _checked_time(log_time_ns, "log_time_ns")
-        publish_time_ns = log_time_ns if publish_time_ns is None else _checked_time(publish_time_ns, "publish_time_ns")
+        if publish_time_ns is None:
+            publish_time_ns = log_time_ns
+        else:
+            publish_time_ns = _checked_time(publish_time_ns, "publish_time_ns")
         with self._lock:
             self._check_open()
             state = self._topics.get(topic)
             if state is None:
-                raise KeyError(f"topic {topic} was not added to the bag (add_topic first); added: {sorted(self._topics)}")
+                raise KeyError(f"topic {topic} was not added to the bag (add_topic first); "
+                               f"added: {sorted(self._topics)}")
             seq = state.sequence if sequence is None else sequence
             self._writer.add_message(state.channel_id, log_time_ns, cdr_bytes, publish_time_ns, seq & 0xFFFFFFFF)
             state.sequence += 1

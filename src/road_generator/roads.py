@@ -13,6 +13,12 @@ def _setting(settings, key):
     return settings[key]
 
 
+def _shared(shared, key):
+    if key not in shared:
+        raise ValueError(f"shared parameter {key} is missing")
+    return shared[key]
+
+
 def _number(settings, key):
     value = _setting(settings, key)
     try:
@@ -28,18 +34,18 @@ def make_road(settings, shared, duration, seed=None, power=None):
     iso_class, speed, track_coherence_length, event, event_height, event_length, event_start,
     sweep_start_hz, sweep_end_hz); only the keys the chosen kind uses must be present.
     shared: flat shared parameters "control_rate_hz" [Hz], "vehicle.corner_x",
-    "vehicle.corner_y" (4 each, [m], order fr, fl, rl, rr). duration [s]; n = round(duration *
-    control_rate_hz). seed and power, when given, override settings["seed"] and
+    "vehicle.corner_y" (4 each, [m], order fr, fl, rl, rr). duration [s]; n = round(duration /
+    sample_time), sample_time = 1 / control_rate_hz. seed and power, when given, override settings["seed"] and
     settings["power"]; power only matters for kind "paper", seed not for kind "event".
     """
     kind = _setting(settings, "kind")
     if kind not in KINDS:
         raise ValueError(f"road_generator.kind must be one of {', '.join(KINDS)}, got {kind!r}")
-    rate = float(shared["control_rate_hz"])
+    rate = float(_shared(shared, "control_rate_hz"))
     if not rate > 0.0:
         raise ValueError(f"control_rate_hz must be positive, got {rate!r}")
     sample_time = 1.0 / rate
-    corner_x = shared["vehicle.corner_x"]
+    corner_x = _shared(shared, "vehicle.corner_x")
 
     if kind == "paper":
         return paper_road(
@@ -60,7 +66,7 @@ def make_road(settings, shared, duration, seed=None, power=None):
             duration=duration,
             sample_time=sample_time,
             corner_x=corner_x,
-            corner_y=shared["vehicle.corner_y"],
+            corner_y=_shared(shared, "vehicle.corner_y"),
             coherence_length=_number(settings, "track_coherence_length"),
             seed=_setting(settings, "seed") if seed is None else seed,
         )

@@ -35,8 +35,9 @@ def tyre_deflection(p, load):
     return brentq(residual, 1e-12, p[P.TYRE_RADIUS], xtol=1e-15, rtol=1e-15, maxiter=200)
 
 
-def static_state(p, heave=0.0, roll=0.0, pitch=0.0, strut_forces=None):
-    """Equilibrium state (N_STATE,) and the ideal strut forces (4,) on a flat road at z_r = 0.
+def static_state(p, heave=0.0, roll=0.0, pitch=0.0, strut_forces=None, road=None):
+    """Equilibrium state (N_STATE,) and the ideal strut forces (4,) with the wheels standing on
+    road heights `road` (4,) [m] (default a flat road at z_r = 0).
 
     The body sits at the given pose (core signs); each strut carries `strut_forces` (default the
     static load split) from oil pressure alone, the accumulator matches the cylinder (no flow)
@@ -46,12 +47,13 @@ def static_state(p, heave=0.0, roll=0.0, pitch=0.0, strut_forces=None):
     forces = static_loads(p) if strut_forces is None else np.asarray(strut_forces, dtype=float)
     x = np.zeros(m.N_STATE)
     x[m.HEAVE], x[m.ROLL], x[m.PITCH] = heave, roll, pitch
+    road = np.zeros(4) if road is None else np.asarray(road, dtype=float)
     l1, l2 = p[P.L1], p[P.L2]
     for i in range(4):
         wheel_load = forces[i] + p[P.WHEEL_MASS] * p[P.GRAVITY]
         if wheel_load <= 0.0:
             raise ValueError(f"corner {i + 1}: static wheel load {wheel_load:.1f} N is not positive")
-        x[m.WHEEL_Z + i] = -tyre_deflection(p, wheel_load)
+        x[m.WHEEL_Z + i] = road[i] - tyre_deflection(p, wheel_load)
         dz = mount_height(heave, roll, pitch, p[P.CORNER_X + i], p[P.CORNER_Y + i]) - x[m.WHEEL_Z + i]
         l3, dl3, d2l3 = cylinder_kinematics(dz, l1, l2)
         stroke = l3 - design_length(l1, l2)

@@ -21,7 +21,12 @@ _ACC_P_NOT_POSITIVE = 2000
 
 @njit(cache=True)
 def _check(x):
-    for k in range(m.N_STATE):
+    # corner states first: a blow-up reaches the body sums within one evaluation, so a corner
+    # variable that is not finite is closer to the cause than the body's
+    for k in range(m.WHEEL_Z, m.N_STATE):
+        if not np.isfinite(x[k]):
+            return k
+    for k in range(m.WHEEL_Z):
         if not np.isfinite(x[k]):
             return k
     for i in range(4):
@@ -152,7 +157,10 @@ class Plant:
         self.road = np.array(np.broadcast_to(road, (batch, N_CORNERS)), dtype=float)
         self.outputs = np.empty((batch, m.N_OUT))
         self.counters = np.zeros((batch, 3, N_CORNERS))
-        self.status = np.full(batch, OK, dtype=np.int64)
+        self.status = np.array([_check(x) for x in self.state], dtype=np.int64)
+        if self.status.max() != OK:
+            bad = int(np.flatnonzero(self.status != OK)[0])
+            raise PlantFault(f"scenario {bad}: initial " + describe_fault(int(self.status[bad]), 0.0))
         self._work = np.empty(WORK_SIZE)
         zero = np.zeros(N_CORNERS)
         for b in range(batch):

@@ -1,5 +1,42 @@
-"""The `suspension-sil` command."""
+"""The `suspension-sil` command: one entry, one subcommand per job."""
+
+import argparse
+import json
+import sys
+import warnings
+from pathlib import Path
+
+from .config import ConfigError
+
+COMMANDS = ("simulate", "sweep", "stability")
 
 
 def main(argv=None):
-    raise SystemExit("not yet")
+    parser = argparse.ArgumentParser(prog="suspension-sil", description=__doc__)
+    sub = parser.add_subparsers(dest="command", required=True)
+    from . import commands
+    for name in COMMANDS:
+        getattr(commands, name).add_parser(sub)
+    args = parser.parse_args(argv)
+    warnings.simplefilter("always")
+    warnings.showwarning = _show_warning
+    try:
+        return args.func(args) or 0
+    except ConfigError as exc:
+        print(f"suspension-sil {args.command}: configuration error: {exc}", file=sys.stderr)
+        return 2
+
+
+def _show_warning(message, category, filename, lineno, file=None, line=None):
+    print(f"warning: {message}", file=sys.stderr)
+
+
+def print_json(obj):
+    print(json.dumps(obj, indent=2))
+
+
+def out_dir(path):
+    """The output folder, created."""
+    p = Path(path)
+    p.mkdir(parents=True, exist_ok=True)
+    return p

@@ -1,0 +1,77 @@
+# Realistic preset: the paper's car (Table 1 body, geometry and tyres) on hydropneumatic struts
+# that make a real damped gas spring, the honest engineering baseline for "passive".
+# Linearised at the static point (bench/tune_realistic.py prints these): body heave 1.14 Hz with
+# damping ratio 0.23, roll and pitch 1.41 Hz with 0.36. Values that differ from config/paper.yaml
+# are tagged [realistic]; the rest as there.
+# Corners (Table 1 order): 1 fr (x 1.0, y -0.6), 2 fl (1.0, 0.8), 3 rl (-1.4, 0.8), 4 rr (-1.4, -0.6).
+/**:
+  ros__parameters:
+    control_rate_hz: 1000.0            # [reconstructed] control period 1 ms, also the road noise sample time
+    vehicle:
+      body_mass: 1750.5                # M [kg], Table 1
+      roll_inertia: 550.0              # I_x [kg m^2], Table 1 (roll about x, see MODEL.md Frames)
+      pitch_inertia: 1848.0            # I_y [kg m^2], Table 1
+      gravity: 9.81                    # g [m/s^2], [reconstructed] not in Table 1
+      corner_x: [1.0, 1.0, -1.4, -1.4] # x_i [m], Table 1
+      corner_y: [-0.6, 0.8, 0.8, -0.6] # y_i [m], Table 1
+      wheel_mass: 50.0                 # m_i [kg], Table 1
+    strut:
+      arm_l1: 0.2                      # l1 [m], Table 1
+      arm_l2: 0.2                      # l2 [m], Table 1
+      stroke_max: 0.08                 # s_c,max [m], [realistic] +-8 cm, a passenger car's travel
+      piston_area: 1.256e-3            # A_c [m^2], Table 1
+      dead_volume: 150.0e-6            # V0 [m^3], [realistic] cylinder and hose oil, > A_c s_c,max
+      bulk_modulus: 2.0e9              # beta [Pa], Table 1
+      viscous_friction: 0.35           # eta [N s/m], [reconstructed] Table 1's unused "nu = 0.35" read as eta
+      transmission: paper              # G of eq. 3 ("paper") or the virtual-work ratio dl3/ddz ("virtual_work"), [reconstructed]
+    orifice:
+      discharge_coefficient: 0.7       # c, Table 1
+      area: 9.5e-6                     # A [m^2], [realistic] 3.5 mm damping orifice: heave damping ratio 0.23
+      oil_density: 870.0               # rho [kg/m^3], Table 1
+      transition_pressure: 1.0e6       # p_cr [Pa], [realistic] linear damping below about 10 bar (0.25 m/s), digressive above
+    accumulator:
+      volume: 0.2e-3                   # V_T [m^3], [realistic] 0.2 L accumulator per corner
+      precharge: [3.60e6, 2.77e6, 2.02e6, 2.65e6]  # p_pr [Pa], [realistic] 0.6 x each corner's static pressure
+      adiabatic_index: 1.4             # k [-], [reconstructed] diatomic gas, not in Table 1
+    tyre:
+      width: 0.175                     # W [m], Table 1
+      radius: 0.295                    # r_n [m], Table 1
+      pressure: 130.0e3                # p_n [Pa], Table 1
+      volume: 0.03288                  # V_n [m^3], Table 1
+      damping: 1000.0                  # b [N s/m], Table 1
+    bump_stop:
+      stiffness: 5.0e5                 # [N/m] along the cylinder beyond |s_c| = s_c,max, [realistic] rubber stop
+      damping: 5.0e3                   # [N s/m] while in contact, [realistic]
+    hysteresis:
+      mu1: 0.8                         # Bouc-Wen elastic share, [reconstructed] mu1 + mu2 = 1
+      mu2: 0.2                         # Bouc-Wen hysteretic share, [reconstructed]
+      gamma: 1.0e-3                    # [1/N^n], [reconstructed] with alpha: h_max = 500 N, loop width about 200 N
+      alpha: 1.0e-3                    # [1/N^n], [reconstructed]
+      exponent: 1.0                    # n [-], [reconstructed]
+    valve:
+      max_flow: 1.0e-3                 # u_max [m^3/s] (60 L/min servo valve), [reconstructed]
+      dead_zone_left: -0.002           # b_l as a fraction of u_max, [reconstructed] near-zero-lap servo valve overlap
+      dead_zone_right: 0.002           # b_r as a fraction of u_max, [reconstructed]
+      dead_zone_slope: 1.0             # m_dz [-], [reconstructed]
+plant:
+  ros__parameters:
+    substeps: 4                  # RK4 substeps per control period, chosen on evidence (bench/integrator_choice.py)
+road_generator:
+  ros__parameters:
+    kind: paper                        # paper | iso8608 | event
+    seed: 1                            # one seed, one road
+    power: 1.0e-2                      # P [W], the paper's noise power (two-sided PSD height of xi)
+    gain: 5.0e-5                       # k_road [m], [reconstructed] largest round gain at which the passive paper car survives P = 1 (see README)
+    cutoff_hz: 30.0                    # f [Hz], eq. 29
+    iso_class: C                       # ISO 8608 class A..H
+    speed: 20.0                        # [m/s] vehicle speed for ISO 8608 and events
+    track_coherence_length: 5.0        # [m] left/right coherence length of ISO 8608 tracks, [reconstructed]
+    event: bump                        # bump | pothole | step | sine_sweep
+    event_height: 0.05                 # [m] bump height, pothole depth (positive), step height, sweep amplitude
+    event_length: 0.5                  # [m] bump and pothole length along the road
+    event_start: 1.0                   # [s] time the front axle reaches the event (sweep start)
+    sweep_start_hz: 0.5                # [Hz] sine sweep start frequency
+    sweep_end_hz: 20.0                 # [Hz] sine sweep end frequency
+metrics:
+  ros__parameters:
+    warmup: 0.5                        # [s] skipped before every metric

@@ -1,0 +1,173 @@
+"""The controllers the bench offers, by name, and the contract for adding one.
+
+A controller is a `ControllerSpec`: a name, a description, an upper-level body law class (or
+None) and a lower-level strut law class. Every law class follows one contract:
+
+* ``SETTINGS``: a class attribute, tuple of `settings.Setting` (key, default, unit, range,
+  description). A body law reads the ``body_controller`` section, a strut law the
+  ``strut_controller`` section (flat dicts, dotted keys). A key shared by several controllers
+  must mean the same thing (registration refuses two different `Setting`s under one key).
+* ``Law(model, settings, period, corners)``: `model` is the controller's OWN flat model of the
+  vehicle (`settings.controller_model`: the shared configuration with the section's
+  ``model.<key>`` overrides) and the only place it may take vehicle parameters from;
+  `settings` a (partial) flat section, missing keys take their defaults; `period` the control
+  period [s]; `corners` the corner indices it serves (a body law serves all four).
+* ``step(...)``, once per control period, takes only what its node receives over the network
+  and returns its output:
+  body law ``step(body: BodyMeasurement) -> (requested_force (B, 4) [N], requested_force_rate (B, 4) [N/s])``;
+  strut law ``step(strut: StrutMeasurement, requested_force (B, C), requested_force_rate (B, C))
+  -> valve flow command (B, C) [m^3/s]`` for its own C corners only (None, None when the spec
+  has no body law).
+* ``reset(...)`` takes the same inputs as ``step`` and initialises the internal state (filters,
+  estimates) from them, so that a law taking over mid-run gives no jump. ``step`` without a
+  prior ``reset`` resets itself first.
+* rest behaviour, for the equilibrium solver: a body law has ``rest_request(pose (3,)) ->
+  F_r (4,)`` (forces requested at rest, zero rates), a strut law ``rest_force(requested_force,
+  stroke) -> ideal strut force`` the closed loop settles to (or None: any pose is at rest);
+  `ControllerSpec.rest_forces` combines them.
+
+Adding a controller: write the law class(es) in one module (copy `template.py`), then
+``registry.register(ControllerSpec(name, description, body_law, strut_law))`` at import time
+of a module the bench imports (for a built-in: in `_register_builtins` below). The CLI, the
+batch simulator and the ROS graph then offer it under its name.
+"""
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .adaptive import AdaptiveStrutLaw
+from .body_law import SynergeticBodyLaw
+from .passive import PassiveStrutLaw
+from .settings import BODY_SECTION, STRUT_SECTION, resolve
+from .signals import ALL_CORNERS
+from .skyhook import SkyhookBodyLaw
+from .sliding import SlidingStrutLaw
+
+
+@dataclass(frozen=True)
+class ControllerSpec:
+    """One controller: its name, a one-line description, body law class (or None), strut law class."""
+
+    name: str
+    description: str
+    body_law: type | None
+    strut_law: type
+
+    def settings_table(self, section):
+        """The `Setting`s of a section ("body_controller" or "strut_controller"), tuple."""
+        if section == BODY_SECTION:
+            return () if self.body_law is None else tuple(self.body_law.SETTINGS)
+        if section == STRUT_SECTION:
+            return tuple(self.strut_law.SETTINGS)
+        raise ValueError(f"unknown section {section!r}; expected {BODY_SECTION!r} or {STRUT_SECTION!r}")
+
+    def defaults(self, section):
+        """{key: default} of a section."""
+        return {s.key: s.default for s in self.settings_table(section)}
+
+    def resolve(self, section, given):
+        """Settings of a section for this controller: given values or defaults, checked; a key that
+        no registered controller knows (and not ``model.*``) raises ValueError."""
+        return resolve(self.settings_table(section), given, strict=True, other_keys=_all_keys(section))
+
+    def make_body_law(self, model, settings, period):
+        """The body law object, or None if the controller has no upper level."""
+        if self.body_law is None:
+            return None
+        return self.body_law(model, settings, period, ALL_CORNERS)
+
+    def make_strut_law(self, model, settings, period, corners=ALL_CORNERS):
+        """The strut law object for the given corners."""
+        return self.strut_law(model, settings, period, tuple(corners))
+
+    def rest_forces(self, pose, stroke, model, body_settings=None, strut_settings=None, period=None):
+        """Ideal strut forces (4,) [N] the closed loop settles to at rest at this body pose
+        (heave, roll, pitch) and these strokes (4,) [m], or None if any pose is at rest.
+
+        For the sliding controller: F_r(pose) - a tan(pi s_c / (2 s_c,max)). `period` defaults to
+        the model's control_rate_hz (1 ms if absent); it does not change the rest forces.
+        """
+        if period is None:
+            period = 1.0 / float(model.get("control_rate_hz", 1000.0))
+        requested = None
+        if self.body_law is not None:
+            requested = self.make_body_law(model, body_settings or {}, period).rest_request(pose)
+        strut = self.make_strut_law(model, strut_settings or {}, period)
+        return strut.rest_force(requested, np.asarray(stroke, dtype=float))
+
+
+_REGISTRY = {}
+
+
+def _all_keys(section):
+    return {s.key for spec in _REGISTRY.values() for s in spec.settings_table(section)}
+
+
+def register(spec, replace=False):
+    """Add a controller under `spec.name`. Refuses a taken name (unless `replace`) and a setting
+    key that another controller already uses with a different meaning."""
+    if not isinstance(spec, ControllerSpec):
+        raise TypeError("register() takes a ControllerSpec")
+    if spec.name in _REGISTRY and not replace:
+        raise ValueError(f"controller {spec.name!r} is already registered")
+    for section in (BODY_SECTION, STRUT_SECTION):
+        mine = {s.key: s for s in spec.settings_table(section)}
+        for other in _REGISTRY.values():
+            if other.name == spec.name:
+                continue
+            for s in other.settings_table(section):
+                if s.key in mine and mine[s.key] != s:
+                    raise ValueError(f"{section}.{s.key} of {spec.name!r} differs from the one of {other.name!r}: "
+                                     "give a new meaning a new key")
+    _REGISTRY[spec.name] = spec
+    return spec
+
+
+def unregister(name):
+    """Remove a controller (tests, experiments)."""
+    del _REGISTRY[name]
+
+
+def get(name):
+    """The ControllerSpec registered under `name`; KeyError listing the known names."""
+    try:
+        return _REGISTRY[name]
+    except KeyError:
+        raise KeyError(f"unknown controller {name!r}; known: {', '.join(names())}") from None
+
+
+def names():
+    """Registered controller names, in registration order."""
+    return tuple(_REGISTRY)
+
+
+def settings_table():
+    """Every setting of every registered controller, one row per (section, key):
+    dicts with section, key, default, unit, range, description, controllers."""
+    rows = {}
+    for spec in _REGISTRY.values():
+        for section in (BODY_SECTION, STRUT_SECTION):
+            for s in spec.settings_table(section):
+                row = rows.setdefault((section, s.key), {
+                    "section": section, "key": s.key, "default": s.default, "unit": s.unit,
+                    "range": s.range_text, "description": s.description, "controllers": []})
+                row["controllers"].append(spec.name)
+    return list(rows.values())
+
+
+def _register_builtins():
+    register(ControllerSpec(
+        "sliding", "the paper's two-level law: synergetic body law (eq. 19-23) + sliding strut law "
+        "with the stroke barrier (eq. 16-18)", SynergeticBodyLaw, SlidingStrutLaw))
+    register(ControllerSpec(
+        "adaptive", "[reconstructed] synergetic body law + adaptive strut law estimating the actuator's gain "
+        "and offset from the load cell", SynergeticBodyLaw, AdaptiveStrutLaw))
+    register(ControllerSpec(
+        "skyhook", "baseline: modal skyhook body law (zeta 0.7 at 1.14 Hz heave, 1.41 Hz roll/pitch) + the sliding "
+        "strut law as force tracker", SkyhookBodyLaw, SlidingStrutLaw))
+    register(ControllerSpec(
+        "passive", "valve closed, u = 0 (the paper's passive system)", None, PassiveStrutLaw))
+
+
+_register_builtins()

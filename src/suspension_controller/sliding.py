@@ -1,0 +1,164 @@
+"""Lower level: the sliding strut law (MODEL.md "Lower level", paper eq. 16 to 18).
+
+Macro variable, one per strut, on the ideal force F^_s computed by the controller's own model
+from the measured p_c, stroke and stroke rate (`actuator_model.IdealStrutModel`):
+
+    psi = F^_s - F_r + a tan(pi s_c / (2 s_c,max))
+    T_L psi' + psi = -T_L K sat(psi / Phi)          (K = 0 by default: the paper's eq. 18)
+
+Solved for the valve flow u with the ideal actuator equations, the stroke acceleration s_c''
+neglected (not measured):
+
+    F^_s' (wanted) = F_r' - a (pi / (2 s_c,max)) sec^2(pi s_c / (2 s_c,max)) s_c' - psi / T_L
+                     - K sat(psi / Phi)
+    p_c' = (F^_s' - F_c (dG/ds_c) s_c') / (G A_c),   u = p_c' (V0 + A_c s_c) / beta - q_a + A_c s_c'
+
+Digital implementation [reconstructed]: the command is held over the control period h (1 ms),
+and two effects of the hold are compensated by default (each can be switched off to get the
+law as printed, evaluated at the samples):
+* ``stroke_rate_prediction: half_period``: the stroke rate in the law is extrapolated to the
+  middle of the coming period, s_c'(k) + (s_c'(k) - s_c'(k-1)) / 2. The oil column is stiff
+  (about 2e7 N/m at the wheel on the paper preset), so a held A_c s_c' that lags the wheel's
+  motion by half a period acts like a spurious damper of about that stiffness times h/2; on a
+  force step with the real plant at h = 1 ms it bent psi(t)/psi(0) away from exp(-t/T_L) by
+  up to 0.45, against 0.05 with the prediction.
+* ``held_command: exact``: the orifice and accumulator are linearised at the measured state
+  and u is chosen so that the pressure change at the end of the held period is the wanted one
+  (`IdealStrutModel.flow_for_force_rate`). On the paper preset the orifice is so small that
+  this equals the continuous law; on the realistic preset the orifice's time constant is
+  below a period, the pumped oil flows on into the accumulator, and the continuous law
+  converged about three times slower than T_L.
+
+Defaults [reconstructed]: a = 90 N (MODEL.md: it reproduces eq. 27's z_us = -0.01027 m);
+T_L = 0.01 s, ten 1 ms control periods: 20 times faster than the upper level's double pole at
+5 rad/s (lambda = 10, 25), so the two levels separate as the paper's decomposition assumes, and
+slow enough that the hold changes the convergence by only about 5 % (a held command realises
+psi_{k+1} = (1 - h/T_L) psi_k, forward Euler of exp(-h/T_L)).
+
+The tangent barrier is continued by its tangent line beyond |s_c| = barrier_clip * s_c,max (a
+stroke on the bump stop would otherwise fold tan() back to the wrong sign).
+"""
+
+import math
+import warnings
+
+import numpy as np
+
+from .actuator_model import IdealStrutModel
+from .settings import Setting, resolve
+from .signals import ALL_CORNERS
+
+SLIDING_SETTINGS = (
+    Setting("barrier_gain", 90.0, "N", "stroke barrier gain a of psi = F^_s - F_r + a tan(pi s_c / (2 s_c,max)) "
+            "[reconstructed: reproduces eq. 27]", low=0.0),
+    Setting("time_constant", 0.01, "s", "convergence time constant T_L of T_L psi' + psi = 0 (eq. 18) "
+            "[reconstructed]; at least one control period", low=0.0, low_open=True, high=1.0),
+    Setting("barrier_clip", 0.98, "-", "fraction of s_c,max beyond which the tangent barrier continues as a "
+            "straight line", low=0.5, high=1.0, high_open=True),
+    Setting("switching_gain", 0.0, "N/s", "boundary-layer switching gain K of T_L psi' + psi = "
+            "-T_L K sat(psi / Phi); 0 = off (the paper's continuous eq. 18)", low=0.0),
+    Setting("boundary_layer", 100.0, "N", "boundary-layer width Phi of the switching term", low=0.0,
+            low_open=True),
+    Setting("stroke_rate_prediction", "half_period", "-", "stroke rate used for the held command: the "
+            "measured one (none) or its extrapolation to the middle of the coming control period, "
+            "s_c' + (s_c'(k) - s_c'(k-1)) / 2 (half_period) [reconstructed, digital implementation]",
+            choices=("half_period", "none")),
+    Setting("held_command", "exact", "-", "how u is derived: the pressure change over the held control period "
+            "with the orifice and accumulator linearised at the measured state (exact), or MODEL.md's continuous "
+            "law at the sample (continuous) [reconstructed, digital implementation]",
+            choices=("exact", "continuous")),
+)
+
+
+class StrutBarrier:
+    """The tangent stroke barrier b(s_c) = a tan(pi s_c / (2 s_c,max)) and its slope db/ds_c."""
+
+    def __init__(self, gain, stroke_max, clip):
+        self.gain = float(gain)
+        self.stroke_max = float(stroke_max)
+        self.clip = float(clip)
+        self.k = math.pi / (2.0 * self.stroke_max)
+
+    def __call__(self, stroke):
+        """(b [N], db/ds_c [N/m]) with the stroke (any shape) [m]."""
+        limit = self.clip * self.stroke_max
+        inner = np.clip(stroke, -limit, limit)
+        t = np.tan(self.k * inner)
+        slope = self.gain * self.k * (1.0 + t * t)
+        return self.gain * t + slope * (stroke - inner), slope
+
+
+class SlidingStrutLaw:
+    """The paper's sliding strut law for the C corners one node serves.
+
+    Law(model, settings, period, corners); step(strut, requested_force, requested_force_rate)
+    -> valve flow command (B, C) [m^3/s]. Its only state is the previous stroke rate, for the
+    half-period prediction; reset sets it to the measured one.
+    """
+
+    SETTINGS = SLIDING_SETTINGS
+
+    def __init__(self, model, settings, period, corners=ALL_CORNERS):
+        self.settings = resolve(type(self).SETTINGS, settings)
+        self.period = float(period)
+        self.corners = tuple(int(c) for c in corners)
+        s = self.settings
+        if s["time_constant"] < self.period:
+            raise ValueError(f"time_constant T_L = {s['time_constant']} s is below the control period "
+                             f"{self.period} s: the sampled loop psi_k+1 = (1 - h/T_L) psi_k would oscillate")
+        self.time_constant = s["time_constant"]
+        self.switching_gain = s["switching_gain"]
+        self.boundary_layer = s["boundary_layer"]
+        if self.switching_gain > 0.0:
+            per_tick = self.period * (1.0 / self.time_constant + self.switching_gain / self.boundary_layer)
+            if per_tick > 1.0:
+                warnings.warn(f"boundary layer Phi = {self.boundary_layer} N is thin for K = {self.switching_gain} "
+                              f"N/s at this period: inside it psi changes sign every tick (h (1/T_L + K/Phi) "
+                              f"= {per_tick:.2f} > 1; > 2 is unstable)", stacklevel=2)
+        self.predict = s["stroke_rate_prediction"] == "half_period"
+        self.hold = self.period if s["held_command"] == "exact" else None
+        self.actuator = IdealStrutModel(model, self.corners)
+        self.barrier = StrutBarrier(s["barrier_gain"], model["strut.stroke_max"], s["barrier_clip"])
+        self.macro_variable = None
+        self._previous_rate = None
+
+    def _check(self, strut):
+        if tuple(strut.corners) != self.corners:
+            raise ValueError(f"measurement of corners {tuple(strut.corners)} given to the law of corners {self.corners}")
+
+    def force_rate_law(self, psi):
+        """Wanted dpsi/dt [N/s] for the macro variable psi [N]: -psi/T_L - K sat(psi/Phi)."""
+        rate = -psi / self.time_constant
+        if self.switching_gain > 0.0:
+            rate = rate - self.switching_gain * np.clip(psi / self.boundary_layer, -1.0, 1.0)
+        return rate
+
+    def held_stroke_rate(self, strut):
+        """Stroke rate [m/s] (B, C) the held command is computed for: the measured one, or with
+        the half-period prediction its extrapolation to the middle of the coming period."""
+        rate = np.array(strut.stroke_rate, dtype=float)
+        if self._previous_rate is None or self._previous_rate.shape != rate.shape:
+            self._previous_rate = rate
+        held = rate + 0.5 * (rate - self._previous_rate) if self.predict else rate
+        self._previous_rate = rate
+        return held
+
+    def reset(self, strut, requested_force=None, requested_force_rate=None):
+        """Initialise the stroke-rate memory from the measurement (bumpless take-over)."""
+        self._check(strut)
+        self._previous_rate = np.array(strut.stroke_rate, dtype=float)
+
+    def step(self, strut, requested_force, requested_force_rate):
+        """Valve flow command u (B, C) [m^3/s] for the measured strut state and F_r, F_r' (B, C)."""
+        self._check(strut)
+        terms = self.actuator.terms(strut)
+        rate = self.held_stroke_rate(strut)
+        b, db = self.barrier(strut.stroke)
+        psi = terms["ideal_force"] - requested_force + b
+        self.macro_variable = psi
+        wanted = requested_force_rate - db * rate + self.force_rate_law(psi)
+        return self.actuator.flow_for_force_rate(strut, terms, wanted, rate, self.hold)
+
+    def rest_force(self, requested_force, stroke):
+        """Ideal strut force [N] the closed loop settles to at rest (psi = 0): F_r - a tan(...)."""
+        return np.asarray(requested_force, float) - self.barrier(np.asarray(stroke, float))[0]

@@ -1,0 +1,3 @@
+"""One module per subcommand: `add_parser(subparsers)` registers it with its options."""
+
+from . import simulate, stability, sweep  # noqa: F401

@@ -1,0 +1,54 @@
+"""`suspension-sil simulate`: one closed-loop batch run against its passive twin."""
+
+import json
+
+from ..cli import out_dir, print_json
+from ..plots import run_figure
+from ..scenario import add_scenario_arguments, scenario_config, scenario_road
+from ..simulate import evaluate, run
+
+
+def add_parser(sub):
+    p = sub.add_parser("simulate", help="one closed-loop run (batch simulator) with metrics against passive")
+    add_scenario_arguments(p)
+    p.add_argument("--json", action="store_true", help="print one JSON object {Jc, Ja, metrics}")
+    p.add_argument("--out", default="out/simulate", metavar="DIR",
+                   help="folder for simulate.png and result.json (default %(default)s)")
+    p.set_defaults(func=main)
+
+
+def main(args):
+    config = scenario_config(args)
+    road = scenario_road(config, args.duration)[None]
+    active = run(config, args.controller, road)
+    passive = run(config, "passive", road, start=active.start)
+    result = evaluate(config, active, passive)
+    result = {"controller": args.controller, "preset": args.preset, "road": args.road, "power": args.power,
+              "seed": args.seed, "duration_s": args.duration, **result}
+    out = out_dir(args.out)
+    run_figure(active, passive, out / "simulate.png",
+               f"{args.controller} vs passive: {args.preset} preset, {args.road} road, P = {args.power:g}, "
+               f"seed {args.seed}")
+    (out / "result.json").write_text(json.dumps(result, indent=2) + "\n")
+    if args.json:
+        print_json(result)
+    else:
+        print(summary(result))
+        print(f"figure: {out / 'simulate.png'}")
+
+
+def summary(result):
+    """A few lines a control engineer reads first."""
+    m = result["metrics"]
+    lines = [f"{result['controller']} on {result['preset']} preset, {result['road']} road, P = {result['power']:g}, "
+             f"seed {result['seed']}, {result['duration_s']:g} s",
+             f"  Jc = {result['Jc']:.4f}   Ja = {result['Ja']:.4f}   (passive = 1)",
+             f"  RMS body acc {m['rms_body_acc_m_s2']:.4g} m/s² (passive {m['passive_rms_body_acc_m_s2']:.4g}), "
+             f"Wk {m['wk_rms_m_s2']:.4g} m/s² (passive {m['passive_wk_rms_m_s2']:.4g})",
+             "  stroke usage max " + " ".join(f"{v:.2f}" for v in m["stroke_usage_max"])
+             + "   RMS dyn tyre load [N] " + " ".join(f"{v:.0f}" for v in m["rms_dyn_tyre_load_N"]),
+             f"  hydraulic power {m['mean_hydraulic_power_W']:.3g} W (gross {m['mean_abs_hydraulic_power_W']:.3g} W)",
+             "  lift-off [s] " + " ".join(f"{v:.3f}" for v in m["liftoff_time_s"])
+             + "   bump stop [s] " + " ".join(f"{v:.3f}" for v in m["bump_stop_time_s"])
+             + "   saturated ticks " + " ".join(str(v) for v in m["valve_saturated_ticks"])]
+    return "\n".join(lines)

@@ -1,0 +1,29 @@
+"""`suspension-sil stability`: the paper's section 4 check of the decomposed lower level."""
+
+from ..cli import print_json
+from ..config import load_config
+
+
+def add_parser(sub):
+    p = sub.add_parser("stability", help="eigenvalues of the decomposed lower-level model (paper section 4)")
+    p.add_argument("--preset", default="paper", help="parameter preset (default %(default)s)")
+    p.add_argument("--corner", type=int, default=3, choices=(1, 2, 3, 4), help="Table 1 corner (default 3)")
+    p.add_argument("--json", action="store_true", help="print the JSON report")
+    p.set_defaults(func=main)
+
+
+def main(args):
+    from suspension_plant import parameters
+    from suspension_plant.stability import stability_report
+    config = load_config(args.preset)
+    gain = config.nodes["strut_controller"]["barrier_gain"]
+    report = stability_report(parameters.pack(config.shared), gain, corner=args.corner - 1)
+    if args.json:
+        print_json(report)
+        return
+    print(f"decomposed lower level, corner {args.corner}, barrier gain a = {gain:g} N")
+    eq = report["equilibrium"]
+    print(f"  equilibrium z_us = {eq['z_us']:.8f} m, p_a = {eq['p_a']:.6g} Pa (paper: -0.01027137138 m, 2.767292166e6 Pa)")
+    for key in ("eigenvalues", "eigenvalues_without_mass_division", "paper_eigenvalues"):
+        print(f"  {key}: " + ", ".join(f"{re:.6g}{im:+.6g}j" for re, im in report[key]))
+    print("  " + report["notes"])

@@ -1,0 +1,73 @@
+"""`suspension-sil sweep`: Jc and Ja of several controllers over the noise power (the paper's
+figures 3 and 4) or over a robustness axis at a fixed power."""
+
+import csv
+import json
+
+import numpy as np
+
+from ..cli import out_dir, print_json
+from ..plots import ratio_figure
+from ..progress import Progress
+from ..scenario import add_config_arguments
+from ..sweep import AXES, report, sweep
+
+
+def add_parser(sub):
+    p = sub.add_parser("sweep", help="Jc/Ja over the noise power (figures 3 and 4) or a robustness axis")
+    p.add_argument("--axis", default="power", choices=tuple(AXES),
+                   help="what to vary (default %(default)s); other axes run at --fixed-power")
+    p.add_argument("--values", type=float, nargs="+", help="values of the axis (default: the axis' own)")
+    p.add_argument("--power-range", type=float, nargs=3, metavar=("PMIN", "PMAX", "N"), default=(1e-4, 1.0, 13),
+                   help="log-spaced powers for --axis power (default 1e-4 1 13)")
+    p.add_argument("--fixed-power", type=float, default=1e-2, help="P for the other axes (default %(default)g)")
+    p.add_argument("--seeds", type=int, default=3, help="seeds 1..N per point (default %(default)s)")
+    p.add_argument("--duration", type=float, default=10.0, help="seconds per run (default %(default)g)")
+    p.add_argument("--controllers", nargs="+", default=["sliding", "adaptive"],
+                   help="controllers against passive (default sliding adaptive)")
+    add_config_arguments(p)
+    p.add_argument("--quick", action="store_true", help="a small sweep for tests: 4 points, 1 seed, 2 s")
+    p.add_argument("--json", action="store_true", help="print the sweep's JSON")
+    p.add_argument("--out", default="out/sweep", metavar="DIR", help="folder for sweep.csv and PNGs")
+    p.set_defaults(func=main)
+
+
+def main(args):
+    axis = AXES[args.axis]
+    if args.values:
+        values = args.values
+    elif args.axis == "power":
+        lo, hi, n = args.power_range
+        values = list(np.logspace(np.log10(lo), np.log10(hi), int(n)))
+    else:
+        values = list(axis.default_values)
+    seeds, duration = list(range(1, args.seeds + 1)), args.duration
+    if args.quick:
+        values = [values[int(i)] for i in np.linspace(0, len(values) - 1, 4)]
+        seeds, duration = [1], 2.0
+    bar = Progress(len(values) * len(args.controllers), f"sweep {args.axis}")
+    result = sweep(axis, values, seeds, args.controllers, duration, args.preset, args.params_file, args.sets,
+                   fixed_power=args.fixed_power, progress=bar.advance)
+    bar.close()
+    out = out_dir(args.out)
+    with open(out / "sweep.csv", "w", newline="") as f:
+        writer = csv.DictWriter(f, fieldnames=list(result.rows[0]))
+        writer.writeheader()
+        writer.writerows(result.rows)
+    data = report(result)
+    (out / "sweep.json").write_text(json.dumps(data, indent=2) + "\n")
+    stem = "" if args.axis == "power" else f"_{args.axis}"
+    for key, name in (("Jc", "vertical"), ("Ja", "angular")):
+        curves = {c: (np.array(d[key]), np.array(d[f"{key}_seeds"])) for c, d in data["controllers"].items()}
+        ratio_figure(values, curves, out / f"{key}{stem}.png", axis.label, f"{key} (passive = 1)",
+                     f"{key}: body {name} acceleration against passive, {args.preset} preset"
+                     + ("" if args.axis == "power" else f", P = {args.fixed_power:g}"), logx=axis.log)
+    if args.json:
+        print_json(data)
+    else:
+        for c, d in data["controllers"].items():
+            line = f"{c:>9}: Jc " + " ".join(f"{v:.3f}" for v in d["Jc"]) + " | Ja " + " ".join(f"{v:.3f}" for v in d["Ja"])
+            if "beats_passive" in d:
+                line += f" | beats passive over {d['beats_passive']} ({d['beats_passive_decades']:.2f} decades)"
+            print(line)
+        print(f"written: {out / 'sweep.csv'}, {out / 'sweep.json'}, PNGs")

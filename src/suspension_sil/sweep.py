@@ -1,0 +1,157 @@
+"""Sweeps: the paper's figures 3 and 4 (Jc, Ja against the noise power P) and the robustness
+sweeps (hysteresis loop width, dead-zone width, controller-model mismatch) at a fixed P.
+
+Every point of a sweep is an active run and its passive twin on the same road from the same
+closed-loop equilibrium; the seeds of one point run as one batch.
+"""
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from road_generator import paper_roads
+from suspension_plant.corners import CORNERS
+
+from .config import load_config
+from .simulate import evaluate, run
+
+
+@dataclass(frozen=True)
+class Axis:
+    """What a sweep varies: a label, a unit, whether to plot on a log axis, and the --set
+    overrides that one value means."""
+
+    name: str
+    label: str
+    log: bool
+    sets: object  # value -> list of "key=value"
+    default_values: tuple
+
+
+AXES = {
+    "power": Axis("power", "noise power P [W]", True, lambda v, c: [f"road_generator.power={v!r}"],
+                  tuple(np.logspace(-4, 0, 13))),
+    "dead_zone": Axis("dead_zone", "valve dead-zone half width [fraction of u_max]", False,
+                      lambda v, c: [f"valve.dead_zone_left={-v!r}", f"valve.dead_zone_right={v!r}"],
+                      (0.0, 0.001, 0.002, 0.005, 0.01, 0.02, 0.05)),
+    "hysteresis": Axis("hysteresis", "hysteresis loop width 2 mu2 h_max [N]", False,
+                       lambda v, c: _hysteresis_sets(c, v), (0.0, 100.0, 200.0, 400.0, 800.0, 1600.0)),
+    "mass_mismatch": Axis("mass_mismatch", "controller's body mass and inertias / true", False,
+                          lambda v, c: [f"body_controller.model.vehicle.{k}={v * c.shared['vehicle.' + k]!r}"
+                                        for k in ("body_mass", "roll_inertia", "pitch_inertia")],
+                          (0.7, 0.85, 1.0, 1.15, 1.3)),
+    "area_mismatch": Axis("area_mismatch", "controller's piston area / true", False,
+                          lambda v, c: [f"strut_controller.model.strut.piston_area="
+                                        f"{v * c.shared['strut.piston_area']!r}"],
+                          (0.7, 0.85, 1.0, 1.15, 1.3)),
+}
+
+
+def _hysteresis_sets(config, width):
+    # Bouc-Wen with n = 1: h_max = 1/(gamma + alpha), loop width about 2 mu2 h_max (MODEL.md)
+    mu2 = config.shared["hysteresis.mu2"]
+    if width == 0.0 or mu2 == 0.0:
+        return ["hysteresis.mu1=1.0", "hysteresis.mu2=0.0"]
+    h_max = width / (2.0 * mu2)
+    rate = 1.0 / (2.0 * h_max)
+    return [f"hysteresis.gamma={rate!r}", f"hysteresis.alpha={rate!r}", "hysteresis.exponent=1.0"]
+
+
+@dataclass
+class SweepResult:
+    axis: Axis
+    values: list
+    seeds: list
+    rows: list  # one dict per controller, value and seed
+
+    def summary(self, controller):
+        """Means over seeds and per-seed arrays of Jc and Ja for one controller."""
+        jc = np.array([[self._row(controller, v, s)["Jc"] for v in self.values] for s in self.seeds])
+        ja = np.array([[self._row(controller, v, s)["Ja"] for v in self.values] for s in self.seeds])
+        return jc.mean(axis=0), ja.mean(axis=0), jc, ja
+
+    def _row(self, controller, value, seed):
+        for r in self.rows:
+            if r["controller"] == controller and r["value"] == value and r["seed"] == seed:
+                return r
+        raise KeyError((controller, value, seed))
+
+
+def sweep(axis, values, seeds, controllers, duration, preset="paper", params_files=(), sets=(),
+          fixed_power=1e-2, progress=None):
+    """Run every controller over every value of `axis` and every seed of the paper road."""
+    base = load_config(preset, params_files, sets)
+    rows = []
+    for value in values:
+        extra = axis.sets(value, base)
+        power = value if axis.name == "power" else fixed_power
+        config = load_config(preset, params_files, list(sets) + [f"road_generator.power={power!r}"] + extra)
+        rg = config.nodes["road_generator"]
+        roads = paper_roads([power] * len(seeds), seeds, duration, 1.0 / config.shared["control_rate_hz"],
+                            gain=rg["gain"], cutoff_hz=rg["cutoff_hz"])
+        for controller in controllers:
+            active = run(config, controller, roads)
+            passive = run(config, "passive", roads, start=active.start)
+            for b, seed in enumerate(seeds):
+                rows.append(_row(controller, value, seed, evaluate(config, active, passive, b)))
+            if progress is not None:
+                progress()
+    return SweepResult(axis, list(values), list(seeds), rows)
+
+
+def _row(controller, value, seed, result):
+    m = result["metrics"]
+    row = {"controller": controller, "value": value, "seed": seed, "Jc": result["Jc"], "Ja": result["Ja"],
+           "rms_body_acc_m_s2": m["rms_body_acc_m_s2"], "passive_rms_body_acc_m_s2": m["passive_rms_body_acc_m_s2"],
+           "wk_rms_m_s2": m["wk_rms_m_s2"], "mean_abs_hydraulic_power_W": m["mean_abs_hydraulic_power_W"]}
+    for key in ("stroke_usage_max", "rms_dyn_tyre_load_N", "liftoff_time_s", "bump_stop_time_s",
+                "valve_saturated_ticks"):
+        for c, v in zip(CORNERS, m[key]):
+            row[f"{key}_{c}"] = v
+    return row
+
+
+def beats_passive(values, jc, ja):
+    """The widest contiguous run of values (by decades) where both mean Jc and Ja are below 1:
+    ([low, high], decades) or (None, 0.0)."""
+    below = (np.asarray(jc) < 1.0) & (np.asarray(ja) < 1.0)
+    best, best_width = None, -1.0
+    k = 0
+    while k < len(values):
+        if not below[k]:
+            k += 1
+            continue
+        j = k
+        while j + 1 < len(values) and below[j + 1]:
+            j += 1
+        width = float(np.log10(values[j] / values[k]))
+        if width > best_width:
+            best, best_width = [float(values[k]), float(values[j])], width
+        k = j + 1
+    return (best, best_width) if best is not None else (None, 0.0)
+
+
+def report(result):
+    """The sweep's JSON: per controller power, means, per-seed values, and where it beats passive."""
+    controllers = {}
+    for controller in dict.fromkeys(r["controller"] for r in result.rows):
+        jc, ja, jc_s, ja_s = result.summary(controller)
+        entry = {result.axis.name: [float(v) for v in result.values], "Jc": jc.tolist(), "Ja": ja.tolist(),
+                 "Jc_seeds": jc_s.tolist(), "Ja_seeds": ja_s.tolist()}
+        if result.axis.name == "power":
+            span, decades = beats_passive(result.values, jc, ja)
+            entry["beats_passive"] = span
+            entry["beats_passive_decades"] = decades
+            entry["beats_passive_width_W"] = 0.0 if span is None else span[1] - span[0]
+        controllers[controller] = entry
+    out = {"axis": result.axis.name, "seeds": result.seeds, "controllers": controllers}
+    if result.axis.name == "power" and {"sliding", "adaptive"} <= controllers.keys():
+        s, a = controllers["sliding"], controllers["adaptive"]
+        out["sliding_over_adaptive"] = {
+            "decades": _ratio(s["beats_passive_decades"], a["beats_passive_decades"]),
+            "width_W": _ratio(s["beats_passive_width_W"], a["beats_passive_width_W"])}
+    return out
+
+
+def _ratio(a, b):
+    return None if b == 0 else a / b

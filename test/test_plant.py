@@ -1,0 +1,115 @@
+"""The plant object: rest, accuracy against a tight Radau solution, faults and counters."""
+
+import numpy as np
+import pytest
+
+from road_generator import event_road, paper_road
+from conftest import preset_config
+from suspension_plant import model as m, parameters as P, parameters
+from suspension_plant.equilibrium import static_state
+from suspension_plant.model import outputs
+from suspension_plant.plant import Plant, PlantFault
+from suspension_plant.reference import reference_run
+
+
+def make_plant(config, p, x0, f0, road0=np.zeros(4), batch=1):
+    return Plant(p, np.tile(x0, (batch, 1)), f0, np.tile(road0, (batch, 1)), 1.0 / config.shared["control_rate_hz"],
+                 config.nodes["plant"]["substeps"])
+
+
+def test_passive_plant_at_rest_stays_put_for_10_s(preset):
+    name, config, p, x0, f0 = preset
+    plant = make_plant(config, p, x0, f0)
+    zero = np.zeros((1, 4))
+    for _ in range(10000):
+        y = plant.step(zero, zero)
+    moved = np.abs(plant.state[0, :m.WHEEL_V] - x0[:m.WHEEL_V])
+    assert moved[[m.HEAVE, m.ROLL, m.PITCH]].max() < 1e-6
+    assert moved[m.WHEEL_Z:].max() < 1e-6
+    assert abs(y[0, m.Y_HEAVE_ACC]) < 1e-6
+
+
+def test_fixed_step_matches_tight_radau_on_a_rough_road(preset):
+    """0.5 s of the top of the paper sweep (P = 1) with a valve command sequence that moves every
+    strut; body vertical acceleration within 1e-3 relative RMS of Radau at rtol 1e-9."""
+    name, config, p, x0, f0 = preset
+    dt = 1.0 / config.shared["control_rate_hz"]
+    rg = config.nodes["road_generator"]
+    road = paper_road(1.0, 0.5, dt, gain=rg["gain"], cutoff_hz=rg["cutoff_hz"], seed=7)
+    x0, f0 = _on_road(p, road[0])
+    t = np.arange(road.shape[0] - 1) * dt
+    commands = 0.05 * p[P.MAX_FLOW] * np.sin(2 * np.pi * np.outer(t, [3.0, 4.0, 5.0, 6.0]))
+    _, ref = reference_run(p, x0, f0, road, commands, dt)
+    plant = make_plant(config, p, x0, f0, road[0])
+    acc = np.array([plant.step(commands[k:k + 1], road[k + 1:k + 2])[0, m.Y_HEAVE_ACC]
+                    for k in range(commands.shape[0])])
+    expected = ref[1:, m.Y_HEAVE_ACC]
+    error = np.sqrt(np.mean((acc - expected) ** 2) / np.mean(expected ** 2))
+    assert error < 1e-3, f"{name}: relative RMS error {error:.2e}"
+
+
+def _on_road(p, road0):
+    return static_state(p, road=road0)
+
+
+def test_cavitation_ends_the_run_naming_corner_variable_and_time(preset):
+    name, config, p, x0, f0 = preset
+    plant = make_plant(config, p, x0, f0)
+    drain = np.array([[0.0, 0.0, -p[P.MAX_FLOW], 0.0]])
+    with pytest.raises(PlantFault, match=r"corner 3: cylinder pressure p_c <= 0 \(cavitation\) at t = 0\.0\d+ s"):
+        for _ in range(2000):
+            plant.step(drain, np.zeros((1, 4)))
+
+
+def test_non_finite_state_names_the_variable(preset):
+    name, config, p, x0, f0 = preset
+    x = x0.copy()
+    x[m.WHEEL_V + 1] = np.nan
+    with pytest.raises(PlantFault, match=r"initial corner 2: state wheel_v is not finite at t = 0\.0000 s"):
+        make_plant(config, p, x, f0)
+    x = x0.copy()
+    x[m.HYST + 3] = 1e308  # finite, but the next evaluation overflows
+    plant = make_plant(config, p, x, f0)
+    with pytest.raises(PlantFault, match=r"corner \d: state \w+ is not finite at t = 0\.0010 s"):
+        plant.step(np.zeros((1, 4)), np.zeros((1, 4)))
+
+
+def test_lift_off_bump_stop_and_saturation_are_counted():
+    """Realistic preset: the road under wheel 1 falls away at once to 1 cm below its unloaded
+    tyre; the wheel drops, off
+    the road, until it lands, its strut extending onto the rebound stop (set 3 mm beyond the
+    static stroke); a command above u_max saturates. Each is counted per corner and the run goes
+    on. (The paper preset's locked oil column cannot let a wheel drop: its strut would have to
+    pull, which is cavitation, tested above.)"""
+    config = preset_config("realistic")
+    p = parameters.pack(config.shared)
+    x0, f0 = static_state(p)
+    static_stroke = outputs(x0, np.zeros(4), np.zeros(4), np.zeros(4), p, f0)[m.Y_STROKE]
+    p[P.STROKE_MAX] = static_stroke + 0.003
+    p[P.MAX_FLOW] = 1e-8  # a tiny valve, so that saturating it does not upset the car
+    plant = make_plant(config, p, x0, f0)
+    road = np.array([[x0[m.WHEEL_Z] - 0.01, 0.0, 0.0, 0.0]])  # 1 cm below the unloaded tyre
+    plant.road[:] = road
+    command = np.array([[0.0, 0.0, 0.0, 2.0 * p[P.MAX_FLOW]]])
+    for k in range(300):
+        plant.step(command if k < 5 else np.zeros((1, 4)), road)
+    fall = np.sqrt(2 * 0.01 / (p[P.GRAVITY] + f0[0] / p[P.WHEEL_MASS]))  # free fall under its load
+    assert plant.liftoff_time[0, 0] == pytest.approx(fall, rel=0.5)
+    assert plant.liftoff_time[0, 1:].tolist() == [0.0, 0.0, 0.0]
+    assert plant.bump_stop_time[0, 0] > 0.0
+    assert plant.saturated_ticks[0].tolist() == [0, 0, 0, 5]
+
+
+def test_a_batch_runs_each_scenario_as_alone(preset):
+    name, config, p, x0, f0 = preset
+    dt = 1.0 / config.shared["control_rate_hz"]
+    roads = np.stack([paper_road(0.1, 0.2, dt, gain=config.nodes["road_generator"]["gain"], seed=s)
+                      for s in (1, 2, 3)])
+    batch = make_plant(config, p, x0, f0, roads[:, 0][0], batch=3)
+    batch.road[:] = roads[:, 0]
+    zero = np.zeros((3, 4))
+    alone = [make_plant(config, p, x0, f0, roads[b, 0]) for b in range(3)]
+    for k in range(roads.shape[1] - 1):
+        yb = batch.step(zero, roads[:, k + 1])
+        for b in range(3):
+            assert np.array_equal(alone[b].step(zero[:1], roads[b, k + 1:k + 2])[0], yb[b])
