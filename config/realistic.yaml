@@ -75,3 +75,39 @@ road_generator:
 metrics:
   ros__parameters:
     warmup: 0.5                        # [s] skipped before every metric
+body_controller:
+  ros__parameters:
+    lambda1: 10.0  # [1/s] heave damping lambda1 of psi_z'' + lambda1 psi_z' + lambda2 psi_z = 0 (Table 1), Table 1
+    lambda2: 25.0  # [1/s^2] heave stiffness lambda2 (Table 1), Table 1
+    lambda3: 10.0  # [1/s] pitch damping lambda3 (Table 1), Table 1
+    lambda4: 25.0  # [1/s^2] pitch stiffness lambda4 (Table 1), Table 1
+    lambda5: 10.0  # [1/s] roll damping lambda5 (Table 1), Table 1
+    lambda6: 25.0  # [1/s^2] roll stiffness lambda6 (Table 1), Table 1
+    heave_ref: 0.0  # [m] body height reference z_ref (the paper's z_r), z up, Table 1
+    roll_ref: 0.0  # [rad] roll reference theta_ref, left side up, Table 1
+    pitch_ref: 0.0  # [rad] pitch reference phi_ref, front up (paper's sign), Table 1
+    rate_source: imu  # [-] where F_r' comes from: analytic from the measured body accelerations (imu) or a low-pass filtered difference of F_r (difference)
+    rate_filter_time: 0.005  # [s] time constant of the low-pass on the differenced F_r (rate_source = difference only); 0 = raw difference
+    skyhook:
+      damping_ratio: 0.7  # [-] skyhook damping ratio zeta on each body mode (c = 2 zeta m omega, m the modal mass or inertia)
+      heave_frequency: 1.14  # [Hz] body heave frequency of the tuning rule (realistic preset's passive heave mode)
+      roll_frequency: 1.41  # [Hz] body roll frequency of the tuning rule (realistic preset's passive roll mode)
+      pitch_frequency: 1.41  # [Hz] body pitch frequency of the tuning rule (realistic preset's passive pitch mode)
+strut_controller:
+  ros__parameters:
+    barrier_gain: 90.0  # [N] stroke barrier gain a of psi = F^_s - F_r + a tan(pi s_c / (2 s_c,max)) [reconstructed: reproduces eq. 27]
+    time_constant: 0.01  # [s] convergence time constant T_L of T_L psi' + psi = 0 (eq. 18) [reconstructed]; at least one control period
+    barrier_clip: 0.98  # [-] fraction of s_c,max beyond which the tangent barrier continues as a straight line
+    switching_gain: 0.0  # [N/s] boundary-layer switching gain K of T_L psi' + psi = -T_L K sat(psi / Phi); 0 = off (the paper's continuous eq. 18)
+    boundary_layer: 100.0  # [N] boundary-layer width Phi of the switching term
+    stroke_rate_prediction: half_period  # [-] stroke rate used for the held command: the measured one (none) or its extrapolation to the middle of the coming control period, s_c' + (s_c'(k) - s_c'(k-1)) / 2 (half_period) [reconstructed, digital implementation]
+    held_command: exact  # [-] how u is derived: the pressure change over the held control period with the orifice and accumulator linearised at the measured state (exact), or MODEL.md's continuous law at the sample (continuous) [reconstructed, digital implementation]
+    adaptive:
+      gain_time: 0.5  # [s] adaptation time constant T_1 of the actuator gain estimate theta1
+      offset_time: 0.05  # [s] adaptation time constant T_2 of the actuator offset estimate theta2
+      leakage: 0.1  # [1/s] sigma-modification rate sigma pulling the estimates towards (theta1_0, 0)
+      nominal_gain: 1.0  # [-] nominal actuator gain theta1_0 (F_s = F^_s for the ideal actuator)
+      gain_min: 0.2  # [-] projection: lower bound of theta1 (keeps it positive)
+      gain_max: 5.0  # [-] projection: upper bound of theta1
+      offset_max: 5000.0  # [N] projection: bound of abs(theta2)
+      force_scale: 5000.0  # [N] force scale F_n normalising the regressor

@@ -52,7 +52,7 @@ def test_preset_loads_with_expected_warnings(preset):
     assert len(config.warnings) == len(expected)
     for corner, message in zip(expected, config.warnings):
         assert f"corner {corner}" in message and "accumulator.precharge" in message
-    assert set(config.flat()) == {p.name for p in schema.PARAMETERS}
+    assert set(config.flat()) == {p.name for p in schema.PARAMETERS if p.required}
 
 
 def test_paper_values_are_table_1():

@@ -3,7 +3,6 @@
 import numpy as np
 from test_controller_support import PERIOD, ideal_actuator, preset, static_plant
 
-from suspension_controller import controller_model
 from suspension_controller.actuator_model import IdealStrutModel
 from suspension_controller.adaptive import AdaptiveStrutLaw
 from suspension_controller.signals import StrutMeasurement
@@ -25,15 +24,19 @@ def run_estimator(settings, gain, offset, seconds=20.0):
     shared = preset()
     law = AdaptiveStrutLaw(shared, settings, PERIOD, (0,))
     requested = np.full((1, 1), 4000.0)
+    lowest = np.inf
     for k in range(int(seconds / PERIOD)):
-        pressure = 4e6 * (1.0 + 0.5 * np.sin(2 * np.pi * 2.0 * k * PERIOD))     # persistent excitation
+        # persistent excitation, faster than the offset adaptation (20 1/s) so that the offset
+        # estimate cannot absorb the gain error as it goes
+        pressure = 4e6 * (1.0 + 0.5 * np.sin(2 * np.pi * 20.0 * k * PERIOD))
         law.step(synthetic(shared, pressure, gain, offset), requested, np.zeros((1, 1)))
-    return float(law.gain[0, 0]), float(law.offset[0, 0])
+        lowest = min(lowest, float(law.gain[0, 0]))
+    return float(law.gain[0, 0]), float(law.offset[0, 0]), lowest
 
 
 def test_estimator_finds_gain_and_offset():
     """With excitation and no leakage the estimates converge to the true gain and offset."""
-    gain, offset = run_estimator({"adaptive.leakage": 0.0, "adaptive.gain_time": 0.1}, 0.8, 700.0)
+    gain, offset, _ = run_estimator({"adaptive.leakage": 0.0, "adaptive.gain_time": 0.1}, 0.8, 700.0)
     assert abs(gain - 0.8) < 1e-3
     assert abs(offset - 700.0) < 5.0
 
@@ -42,15 +45,17 @@ def test_leakage_bias_is_small():
     """sigma-modification biases the estimates towards (1, 0); with the default sigma the bias
     of the force estimate stays within a few per cent of the offset."""
     shared = preset()
-    gain, offset = run_estimator({}, 0.8, 700.0)
+    gain, offset, _ = run_estimator({}, 0.8, 700.0)
     strut = synthetic(shared, 4e6, 0.8, 700.0)
     ideal = IdealStrutModel(shared, (0,)).terms(strut)["ideal_force"][0, 0]
     assert abs(gain * ideal + offset - strut.strut_force[0, 0]) < 0.05 * 700.0
 
 
 def test_projection_keeps_gain_positive():
-    gain, _ = run_estimator({"adaptive.leakage": 0.0, "adaptive.gain_time": 0.1}, -1.0, 0.0, seconds=5.0)
-    assert gain == AdaptiveStrutLaw.SETTINGS[[s.key for s in AdaptiveStrutLaw.SETTINGS].index("adaptive.gain_min")].default
+    """A load cell that reads the force reversed would drive the gain negative: it stops at gain_min."""
+    gain, _, lowest = run_estimator({"adaptive.leakage": 0.0, "adaptive.gain_time": 0.1, "adaptive.gain_min": 0.3},
+                                    -1.0, 0.0, seconds=10.0)
+    assert lowest == 0.3 and gain >= 0.3          # the bound is reached and never crossed
 
 
 def test_reset_matches_the_load_cell():
@@ -62,25 +67,29 @@ def test_reset_matches_the_load_cell():
     np.testing.assert_allclose(law.gain * ideal + law.offset, strut.strut_force, rtol=1e-12)
 
 
-def settle(law_class, shared, model, seconds=0.5, step=(300.0, -200.0, 500.0, -400.0)):
-    """Drive the plant's four struts towards F_r = static + step; the real (load cell) force after
-    `seconds`."""
+def settle(law_class, shared, seconds=0.3, step=(300.0, -200.0, 500.0, -400.0)):
+    """Drive the plant's four struts towards F_r = static + step (a = 0, no upper level, so keep
+    it short: the free body drifts); the real (load cell) force after `seconds`, F_r, F_s at rest."""
     plant = static_plant(shared)
-    law = law_class(model, {"barrier_gain": 0.0}, PERIOD)
+    law = law_class(shared, {"barrier_gain": 0.0}, PERIOD)
     requested = plant.static_force + np.asarray(step)
     y = plant.outputs
     for _ in range(int(seconds / PERIOD)):
         y = plant.step(law.step(StrutMeasurement.from_outputs(y), requested, np.zeros_like(requested)),
                        np.zeros((1, 4)))
-    return y[0, m.Y_STRUT_FORCE:m.Y_STRUT_FORCE + 4], requested[0]
+    return y[0, m.Y_STRUT_FORCE:m.Y_STRUT_FORCE + 4], requested[0], plant.static_force[0]
 
 
-def test_adaptation_removes_a_model_gain_error():
-    """The controller's model over-estimates the piston area by 25 %: the sliding law then
-    delivers F_r / 1.25 (it trusts its F^_s), the adaptive law corrects from the load cell."""
+def test_adaptation_removes_an_actuator_gain_error():
+    """The actuator's gain is 0.8 (hysteresis mu1 = 0.8, mu2 = 0: F_s = F_0 + 0.8 (F^_s - F_0)),
+    which the controller's model does not know. The sliding law makes F^_s = F_r, so it delivers
+    F_0 + 0.8 (F_r - F_0); the adaptive law estimates gain and offset from the load cell and
+    delivers F_r."""
     shared = ideal_actuator()
-    model = controller_model(shared, {"model.strut.piston_area": 1.25 * shared["strut.piston_area"]})
-    sliding, requested = settle(SlidingStrutLaw, shared, model)
-    adaptive, _ = settle(AdaptiveStrutLaw, shared, model)
-    np.testing.assert_allclose(sliding, requested / 1.25, rtol=0.01)
-    np.testing.assert_allclose(adaptive, requested, rtol=0.01)
+    shared["hysteresis.mu1"] = 0.8
+    sliding, requested, static = settle(SlidingStrutLaw, shared)
+    adaptive, _, _ = settle(AdaptiveStrutLaw, shared)
+    # 0.3 s = 30 T_L and 6 offset-adaptation time constants; the free body's and wheels' motion
+    # leaves under 1 N
+    np.testing.assert_allclose(sliding, static + 0.8 * (requested - static), atol=3.0)
+    np.testing.assert_allclose(adaptive, requested, atol=3.0)       # (the difference: 40 to 100 N)

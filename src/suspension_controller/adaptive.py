@@ -54,7 +54,7 @@ ADAPTIVE_SETTINGS = SLIDING_SETTINGS + (
     Setting("adaptive.gain_min", 0.2, "-", "projection: lower bound of theta1 (keeps it positive)", low=0.0,
             low_open=True),
     Setting("adaptive.gain_max", 5.0, "-", "projection: upper bound of theta1", low=0.0, low_open=True),
-    Setting("adaptive.offset_max", 5000.0, "N", "projection: bound of |theta2|", low=0.0, low_open=True),
+    Setting("adaptive.offset_max", 5000.0, "N", "projection: bound of abs(theta2)", low=0.0, low_open=True),
     Setting("adaptive.force_scale", 5000.0, "N", "force scale F_n normalising the regressor", low=0.0,
             low_open=True),
 )

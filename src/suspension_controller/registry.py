@@ -81,19 +81,21 @@ class ControllerSpec:
         """The strut law object for the given corners."""
         return self.strut_law(model, settings, period, tuple(corners))
 
-    def rest_forces(self, pose, stroke, model, body_settings=None, strut_settings=None, period=None):
+    def rest_forces(self, pose, stroke, model, body_settings=None, strut_settings=None, period=None,
+                    strut_model=None):
         """Ideal strut forces (4,) [N] the closed loop settles to at rest at this body pose
         (heave, roll, pitch) and these strokes (4,) [m], or None if any pose is at rest.
 
-        For the sliding controller: F_r(pose) - a tan(pi s_c / (2 s_c,max)). `period` defaults to
-        the model's control_rate_hz (1 ms if absent); it does not change the rest forces.
+        For the sliding controller: F_r(pose) - a tan(pi s_c / (2 s_c,max)). `model` is the body
+        law's model, `strut_model` the strut law's (default the same); `period` defaults to the
+        model's control_rate_hz (1 ms if absent); it does not change the rest forces.
         """
         if period is None:
             period = 1.0 / float(model.get("control_rate_hz", 1000.0))
         requested = None
         if self.body_law is not None:
             requested = self.make_body_law(model, body_settings or {}, period).rest_request(pose)
-        strut = self.make_strut_law(model, strut_settings or {}, period)
+        strut = self.make_strut_law(model if strut_model is None else strut_model, strut_settings or {}, period)
         return strut.rest_force(requested, np.asarray(stroke, dtype=float))
 
 

@@ -39,9 +39,9 @@ class Setting:
 
     @property
     def range_text(self):
-        """The range written out, e.g. "(0, inf)", "[0, 1]" or "imu | difference"."""
+        """The range written out, e.g. "(0, inf)", "[0, 1]" or "{imu, difference}"."""
         if self.choices is not None:
-            return " | ".join(self.choices)
+            return "{" + ", ".join(self.choices) + "}"
         lo = "-inf" if self.low is None else f"{self.low:g}"
         hi = "inf" if self.high is None else f"{self.high:g}"
         left = "(" if self.low is None or self.low_open else "["

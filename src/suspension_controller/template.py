@@ -43,7 +43,7 @@ class TemplateStrutLaw:
         self.settings = resolve(type(self).SETTINGS, settings)   # defaults filled in, ranges checked
         self.period = float(period)
         self.corners = tuple(int(c) for c in corners)
-        self.actuator = IdealStrutModel(model, self.corners)                  # the controller's own strut model
+        self.actuator = IdealStrutModel(model, self.corners)    # the controller's own strut model
 
     def reset(self, strut, requested_force, requested_force_rate):
         """No state to initialise (a filter or estimate would be set from `strut` here)."""

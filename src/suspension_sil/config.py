@@ -158,7 +158,7 @@ def load_config(preset="paper", params_files=(), sets=(), config_dir=None):
 
     path, source = _preset_path(preset, config_dir)
     apply(_file_layer(path, source), source)
-    missing = [p.name for p in schema.PARAMETERS if p.key not in values[p.section]]
+    missing = [p.name for p in schema.PARAMETERS if p.required and p.key not in values[p.section]]
     if missing:
         raise ConfigError(f"{source}: a preset must set every parameter (partial files go in "
                           f"--params-file); missing {len(missing)}: {', '.join(missing)}")
@@ -170,7 +170,7 @@ def load_config(preset="paper", params_files=(), sets=(), config_dir=None):
         apply([_set_entry(text, source)], source)
 
     # table order, whatever order the files used, so dumps and metadata read the same every time
-    ordered = {s: {k: values[s][k] for k in schema.params(s)} for s in schema.SECTIONS}
+    ordered = {s: {k: values[s][k] for k in schema.params(s) if k in values[s]} for s in schema.SECTIONS}
     config = Config(shared=ordered[SHARED],
                     nodes={s: ordered[s] for s in schema.NODE_SECTIONS}, sources=sources)
     _cross_check(config, origin, sources)

@@ -47,6 +47,7 @@ class Param:
     max_exclusive: bool = False
     choices: tuple[str, ...] = ()
     read_only: bool = True
+    required: bool = True  # a preset must set it; optional ones (model overrides) may be absent
 
     @property
     def name(self):
@@ -132,7 +133,7 @@ POSITIVE = {"min": 0.0, "min_exclusive": True}
 NON_NEGATIVE = {"min": 0.0}
 _P = Param
 
-PARAMETERS = (
+_PLANT_AND_VEHICLE = (
     # ---- shared by every node ("/**")
     _P(SHARED, "control_rate_hz", FLOAT, "Hz", "control rate; its period is also the road noise sample time t_c", **POSITIVE),
     _P(SHARED, "vehicle.body_mass", FLOAT, "kg", "M, sprung (body) mass", **POSITIVE),
@@ -194,6 +195,43 @@ PARAMETERS = (
     # ---- metrics node
     _P("metrics", "warmup", FLOAT, "s", "time skipped before every metric", **NON_NEGATIVE),
 )
+
+
+
+def _controller_rows():
+    """The body_controller and strut_controller sections: every setting of every registered
+    controller (declared once, by the law classes), and the optional ``model.<shared key>``
+    overrides that give a controller its own model of the vehicle."""
+    from suspension_controller import registry
+    from suspension_controller.settings import SECTIONS as CONTROLLER_SECTIONS
+
+    rows = []
+    for law_setting in registry.settings_table():
+        setting = _setting_of(law_setting)
+        numeric = setting.choices is None
+        rows.append(Param(law_setting["section"], setting.key, FLOAT if numeric else STR, setting.unit,
+                          f"{setting.description} (controllers: {', '.join(law_setting['controllers'])})",
+                          min=setting.low, max=setting.high, min_exclusive=setting.low_open,
+                          max_exclusive=setting.high_open, choices=setting.choices or (), read_only=False))
+    shared = [p for p in _PLANT_AND_VEHICLE if p.section == SHARED]
+    for section in CONTROLLER_SECTIONS:
+        rows += [Param(section, "model." + p.key, p.type, p.unit, "controller's own model: " + p.description,
+                       p.min, p.max, p.min_exclusive, p.max_exclusive, p.choices, required=False)
+                 for p in shared]
+    return tuple(rows)
+
+
+def _setting_of(row):
+    from suspension_controller import registry
+    for name in row["controllers"]:
+        spec = registry.get(name)
+        for s in spec.settings_table(row["section"]):
+            if s.key == row["key"]:
+                return s
+    raise AssertionError(row)
+
+
+PARAMETERS = _PLANT_AND_VEHICLE + _controller_rows()
 
 CROSS_CHECKS = (
     CrossCheck(("strut.dead_volume", "strut.piston_area", "strut.stroke_max"),

@@ -103,9 +103,11 @@ def closed_loop_equilibrium(config, controller, road=None):
         weight = p[P.BODY_MASS] * p[P.GRAVITY]
         return np.array([(f.sum() - weight) / weight, (y @ f) / weight, (x @ f) / weight])
 
-    sol = root(residual, np.zeros(3), method="hybr", tol=1e-14)
-    if not sol.success or np.max(np.abs(residual(sol.x))) > 1e-10:
-        raise RuntimeError(f"no closed-loop equilibrium for controller {controller!r}: {sol.message}")
+    sol = root(residual, np.zeros(3), method="hybr", tol=1e-13)
+    worst = np.max(np.abs(residual(sol.x)))
+    if worst > 1e-10:  # relative to the weight: below a milligram-force
+        raise RuntimeError(f"no closed-loop equilibrium for controller {controller!r} "
+                           f"(residual {worst:.1e} of the weight): {sol.message}")
     forces = forces_at(sol.x)
     x, forces = equilibrium.static_state(p, *sol.x, strut_forces=forces, road=road)
     return x, forces, sol.x

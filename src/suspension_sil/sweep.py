@@ -5,6 +5,7 @@ Every point of a sweep is an active run and its passive twin on the same road fr
 closed-loop equilibrium; the seeds of one point run as one batch.
 """
 
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
@@ -12,7 +13,7 @@ import numpy as np
 from road_generator import paper_roads
 from suspension_plant.corners import CORNERS
 
-from .config import load_config
+from .config import ConfigWarning, load_config
 from .simulate import evaluate, run
 
 
@@ -29,20 +30,20 @@ class Axis:
 
 
 AXES = {
-    "power": Axis("power", "noise power P [W]", True, lambda v, c: [f"road_generator.power={v!r}"],
+    "power": Axis("power", "noise power P [W]", True, lambda v, c: [f"road_generator.power={float(v)!r}"],
                   tuple(np.logspace(-4, 0, 13))),
     "dead_zone": Axis("dead_zone", "valve dead-zone half width [fraction of u_max]", False,
-                      lambda v, c: [f"valve.dead_zone_left={-v!r}", f"valve.dead_zone_right={v!r}"],
+                      lambda v, c: [f"valve.dead_zone_left={-float(v)!r}", f"valve.dead_zone_right={float(v)!r}"],
                       (0.0, 0.001, 0.002, 0.005, 0.01, 0.02, 0.05)),
     "hysteresis": Axis("hysteresis", "hysteresis loop width 2 mu2 h_max [N]", False,
                        lambda v, c: _hysteresis_sets(c, v), (0.0, 100.0, 200.0, 400.0, 800.0, 1600.0)),
     "mass_mismatch": Axis("mass_mismatch", "controller's body mass and inertias / true", False,
-                          lambda v, c: [f"body_controller.model.vehicle.{k}={v * c.shared['vehicle.' + k]!r}"
+                          lambda v, c: [f"body_controller.model.vehicle.{k}={float(v) * c.shared['vehicle.' + k]!r}"
                                         for k in ("body_mass", "roll_inertia", "pitch_inertia")],
                           (0.7, 0.85, 1.0, 1.15, 1.3)),
     "area_mismatch": Axis("area_mismatch", "controller's piston area / true", False,
                           lambda v, c: [f"strut_controller.model.strut.piston_area="
-                                        f"{v * c.shared['strut.piston_area']!r}"],
+                                        f"{float(v) * c.shared['strut.piston_area']!r}"],
                           (0.7, 0.85, 1.0, 1.15, 1.3)),
 }
 
@@ -52,7 +53,7 @@ def _hysteresis_sets(config, width):
     mu2 = config.shared["hysteresis.mu2"]
     if width == 0.0 or mu2 == 0.0:
         return ["hysteresis.mu1=1.0", "hysteresis.mu2=0.0"]
-    h_max = width / (2.0 * mu2)
+    h_max = float(width) / (2.0 * mu2)
     rate = 1.0 / (2.0 * h_max)
     return [f"hysteresis.gamma={rate!r}", f"hysteresis.alpha={rate!r}", "hysteresis.exponent=1.0"]
 
@@ -80,12 +81,14 @@ class SweepResult:
 def sweep(axis, values, seeds, controllers, duration, preset="paper", params_files=(), sets=(),
           fixed_power=1e-2, progress=None):
     """Run every controller over every value of `axis` and every seed of the paper road."""
-    base = load_config(preset, params_files, sets)
+    base = load_config(preset, params_files, sets)  # warns once; the variants below stay quiet
     rows = []
     for value in values:
         extra = axis.sets(value, base)
-        power = value if axis.name == "power" else fixed_power
-        config = load_config(preset, params_files, list(sets) + [f"road_generator.power={power!r}"] + extra)
+        power = float(value if axis.name == "power" else fixed_power)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", ConfigWarning)
+            config = load_config(preset, params_files, list(sets) + [f"road_generator.power={power!r}"] + extra)
         rg = config.nodes["road_generator"]
         roads = paper_roads([power] * len(seeds), seeds, duration, 1.0 / config.shared["control_rate_hz"],
                             gain=rg["gain"], cutoff_hz=rg["cutoff_hz"])

@@ -1,0 +1,45 @@
+"""Measurement containers built from plant outputs."""
+
+import numpy as np
+
+from suspension_controller.signals import BodyMeasurement, StrutMeasurement
+from suspension_plant import model as m
+
+
+def outputs(batch=3):
+    return np.random.default_rng(0).normal(size=(batch, m.N_OUT))
+
+
+def test_body_from_outputs_is_a_view():
+    y = outputs()
+    body = BodyMeasurement.from_outputs(y)
+    names = ("heave", "roll", "pitch", "heave_rate", "roll_rate", "pitch_rate", "heave_acc", "roll_acc", "pitch_acc")
+    columns = (m.Y_HEAVE, m.Y_ROLL, m.Y_PITCH, m.Y_HEAVE_RATE, m.Y_ROLL_RATE, m.Y_PITCH_RATE, m.Y_HEAVE_ACC,
+               m.Y_ROLL_ACC, m.Y_PITCH_ACC)
+    for name, col in zip(names, columns):
+        np.testing.assert_array_equal(getattr(body, name), y[:, col])
+        assert np.shares_memory(getattr(body, name), y)
+    snapshot = body.copy()
+    y[:, m.Y_HEAVE] += 1.0
+    np.testing.assert_array_equal(body.heave, y[:, m.Y_HEAVE])            # follows the plant
+    assert not np.shares_memory(snapshot.heave, y)
+    np.testing.assert_allclose(snapshot.heave, y[:, m.Y_HEAVE] - 1.0, rtol=1e-12)  # the copy does not follow
+    assert body.batch == 3
+
+
+def test_strut_from_outputs():
+    y = outputs()
+    starts = {"stroke": m.Y_STROKE, "stroke_rate": m.Y_STROKE_RATE, "cylinder_pressure": m.Y_CYL_P,
+              "accumulator_pressure": m.Y_ACC_P, "strut_force": m.Y_STRUT_FORCE}
+    for corners, view in (((0, 1, 2, 3), True), ((2,), True), ((1, 2), True), ((3, 0), False)):
+        strut = StrutMeasurement.from_outputs(y, corners)
+        assert strut.corners == corners
+        for name, start in starts.items():
+            value = getattr(strut, name)
+            assert value.shape == (3, len(corners))
+            np.testing.assert_array_equal(value, y[:, [start + c for c in corners]])
+            assert np.shares_memory(value, y) == view
+    four = StrutMeasurement.from_outputs(y)
+    sub = four.subset((1, 3))
+    np.testing.assert_array_equal(sub.stroke, StrutMeasurement.from_outputs(y, (1, 3)).stroke)
+    assert sub.corners == (1, 3)
