@@ -76,8 +76,8 @@ def closed_loop_equilibrium(config, controller, road=None):
     body_model = controller_model(config.shared, body_section)
 
     def rest(pose, strokes):
-        return spec.rest_forces(pose, strokes, model if spec.body_law is None else body_model,
-                                _own_settings(body_section), _own_settings(strut_section))
+        return spec.rest_forces(pose, strokes, body_model, _own_settings(body_section),
+                                _own_settings(strut_section), strut_model=model)
 
     road = np.zeros(4) if road is None else np.asarray(road, dtype=float)
     if rest(np.zeros(3), np.zeros(4)) is None:

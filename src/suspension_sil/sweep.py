@@ -14,6 +14,8 @@ from road_generator import paper_roads
 from suspension_plant.corners import CORNERS
 
 from .config import ConfigWarning, load_config
+from suspension_plant.plant import PlantFault
+
 from .simulate import evaluate, run
 
 
@@ -66,10 +68,16 @@ class SweepResult:
     rows: list  # one dict per controller, value and seed
 
     def summary(self, controller):
-        """Means over seeds and per-seed arrays of Jc and Ja for one controller."""
-        jc = np.array([[self._row(controller, v, s)["Jc"] for v in self.values] for s in self.seeds])
-        ja = np.array([[self._row(controller, v, s)["Ja"] for v in self.values] for s in self.seeds])
+        """Means over seeds and per-seed arrays (seeds, values) of Jc and Ja for one controller;
+        NaN where a run reached an impossible state (its row says which)."""
+        def grid(key):
+            return np.array([[_number(self._row(controller, v, s)[key]) for v in self.values] for s in self.seeds])
+        jc, ja = grid("Jc"), grid("Ja")
         return jc.mean(axis=0), ja.mean(axis=0), jc, ja
+
+    def faults(self, controller):
+        """[(value, seed, message)] of the runs that reached an impossible state."""
+        return [(r["value"], r["seed"], r["fault"]) for r in self.rows if r["controller"] == controller and r["fault"]]
 
     def _row(self, controller, value, seed):
         for r in self.rows:
@@ -93,18 +101,33 @@ def sweep(axis, values, seeds, controllers, duration, preset="paper", params_fil
         roads = paper_roads([power] * len(seeds), seeds, duration, 1.0 / config.shared["control_rate_hz"],
                             gain=rg["gain"], cutoff_hz=rg["cutoff_hz"])
         for controller in controllers:
-            active = run(config, controller, roads)
-            passive = run(config, "passive", roads, start=active.start)
-            for b, seed in enumerate(seeds):
-                rows.append(_row(controller, value, seed, evaluate(config, active, passive, b)))
+            rows += _point(config, controller, value, seeds, roads)
             if progress is not None:
                 progress()
     return SweepResult(axis, list(values), list(seeds), rows)
 
 
+def _point(config, controller, value, seeds, roads):
+    """Rows of one sweep point, all seeds as one batch; if the batch reaches an impossible state,
+    each seed alone, so that the seeds that fail are reported as failed and the rest still count."""
+    try:
+        return _rows(config, controller, value, seeds, roads)
+    except PlantFault as fault:
+        if len(seeds) == 1:
+            return [{"controller": controller, "value": value, "seed": seeds[0], "Jc": None, "Ja": None,
+                     "fault": str(fault).partition(": ")[2]}]
+    return [_point(config, controller, value, [seed], roads[b:b + 1])[0] for b, seed in enumerate(seeds)]
+
+
+def _rows(config, controller, value, seeds, roads):
+    active = run(config, controller, roads)
+    passive = run(config, "passive", roads, start=active.start)
+    return [_row(controller, value, seed, evaluate(config, active, passive, b)) for b, seed in enumerate(seeds)]
+
+
 def _row(controller, value, seed, result):
     m = result["metrics"]
-    row = {"controller": controller, "value": value, "seed": seed, "Jc": result["Jc"], "Ja": result["Ja"],
+    row = {"controller": controller, "value": value, "seed": seed, "Jc": result["Jc"], "Ja": result["Ja"], "fault": "",
            "rms_body_acc_m_s2": m["rms_body_acc_m_s2"], "passive_rms_body_acc_m_s2": m["passive_rms_body_acc_m_s2"],
            "wk_rms_m_s2": m["wk_rms_m_s2"], "mean_abs_hydraulic_power_W": m["mean_abs_hydraulic_power_W"]}
     for key in ("stroke_usage_max", "rms_dyn_tyre_load_N", "liftoff_time_s", "bump_stop_time_s",
@@ -112,6 +135,15 @@ def _row(controller, value, seed, result):
         for c, v in zip(CORNERS, m[key]):
             row[f"{key}_{c}"] = v
     return row
+
+
+def _number(x):
+    return np.nan if x is None else x
+
+
+def _json(array):
+    return [None if np.isnan(v) else float(v) for v in np.ravel(array)] if np.ndim(array) == 1 else \
+        [_json(row) for row in array]
 
 
 def beats_passive(values, jc, ja):
@@ -139,8 +171,9 @@ def report(result):
     controllers = {}
     for controller in dict.fromkeys(r["controller"] for r in result.rows):
         jc, ja, jc_s, ja_s = result.summary(controller)
-        entry = {result.axis.name: [float(v) for v in result.values], "Jc": jc.tolist(), "Ja": ja.tolist(),
-                 "Jc_seeds": jc_s.tolist(), "Ja_seeds": ja_s.tolist()}
+        entry = {result.axis.name: [float(v) for v in result.values], "Jc": _json(jc), "Ja": _json(ja),
+                 "Jc_seeds": _json(jc_s), "Ja_seeds": _json(ja_s),
+                 "faults": [{"value": float(v), "seed": s, "message": msg} for v, s, msg in result.faults(controller)]}
         if result.axis.name == "power":
             span, decades = beats_passive(result.values, jc, ja)
             entry["beats_passive"] = span

@@ -51,14 +51,15 @@ def main(args):
     bar.close()
     out = out_dir(args.out)
     with open(out / "sweep.csv", "w", newline="") as f:
-        writer = csv.DictWriter(f, fieldnames=list(result.rows[0]))
+        writer = csv.DictWriter(f, fieldnames=list(max(result.rows, key=len)), restval="")
         writer.writeheader()
         writer.writerows(result.rows)
     data = report(result)
     (out / "sweep.json").write_text(json.dumps(data, indent=2) + "\n")
     stem = "" if args.axis == "power" else f"_{args.axis}"
     for key, name in (("Jc", "vertical"), ("Ja", "angular")):
-        curves = {c: (np.array(d[key]), np.array(d[f"{key}_seeds"])) for c, d in data["controllers"].items()}
+        curves = {c: (np.array(d[key], dtype=float), np.array(d[f"{key}_seeds"], dtype=float))
+                  for c, d in data["controllers"].items()}
         ratio_figure(values, curves, out / f"{key}{stem}.png", axis.label, f"{key} (passive = 1)",
                      f"{key}: body {name} acceleration against passive, {args.preset} preset"
                      + ("" if args.axis == "power" else f", P = {args.fixed_power:g}"), logx=axis.log)
@@ -66,8 +67,14 @@ def main(args):
         print_json(data)
     else:
         for c, d in data["controllers"].items():
-            line = f"{c:>9}: Jc " + " ".join(f"{v:.3f}" for v in d["Jc"]) + " | Ja " + " ".join(f"{v:.3f}" for v in d["Ja"])
+            line = f"{c:>9}: Jc " + " ".join(_fmt(v) for v in d["Jc"]) + " | Ja " + " ".join(_fmt(v) for v in d["Ja"])
             if "beats_passive" in d:
                 line += f" | beats passive over {d['beats_passive']} ({d['beats_passive_decades']:.2f} decades)"
             print(line)
+            for fault in d["faults"]:
+                print(f"           {args.axis} = {fault['value']:g}, seed {fault['seed']}: {fault['message']}")
         print(f"written: {out / 'sweep.csv'}, {out / 'sweep.json'}, PNGs")
+
+
+def _fmt(v):
+    return "  fail" if v is None else f"{v:.3f}"
