@@ -8,7 +8,7 @@ from pathlib import Path
 
 from .config import ConfigError
 
-COMMANDS = ("simulate", "sweep", "stability")
+COMMANDS = ("simulate", "sweep", "stability", "run", "bag")
 
 
 def main(argv=None):

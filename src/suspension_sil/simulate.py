@@ -103,14 +103,21 @@ def closed_loop_equilibrium(config, controller, road=None):
         weight = p[P.BODY_MASS] * p[P.GRAVITY]
         return np.array([(f.sum() - weight) / weight, (y @ f) / weight, (x @ f) / weight])
 
-    sol = root(residual, np.zeros(3), method="hybr", tol=1e-13)
-    worst = np.max(np.abs(residual(sol.x)))
-    if worst > 1e-10:  # relative to the weight: below a milligram-force
-        raise RuntimeError(f"no closed-loop equilibrium for controller {controller!r} "
-                           f"(residual {worst:.1e} of the weight): {sol.message}")
-    forces = forces_at(sol.x)
-    x, forces = equilibrium.static_state(p, *sol.x, strut_forces=forces, road=road)
+    try:
+        sol = root(residual, np.zeros(3), method="hybr", tol=1e-13)
+        worst = np.max(np.abs(residual(sol.x)))
+        if worst > 1e-10:  # relative to the weight: below a milligram-force
+            raise ValueError(f"residual {worst:.1e} of the weight: {sol.message}")
+        forces = forces_at(sol.x)
+        x, forces = equilibrium.static_state(p, *sol.x, strut_forces=forces, road=road)
+    except ValueError as exc:  # a wheel unloaded or a stroke beyond its limit on the way
+        raise NoEquilibrium(f"controller {controller!r} has no closed-loop rest state within the strokes "
+                            f"and tyre loads of this car (its own model may be far from the plant): {exc}") from None
     return x, forces, sol.x
+
+
+class NoEquilibrium(RuntimeError):
+    """The closed loop of a controller cannot rest on this car (e.g. its model's mass is far off)."""
 
 
 def equilibria(config, controller, road0):

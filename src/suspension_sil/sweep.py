@@ -16,7 +16,7 @@ from suspension_plant.corners import CORNERS
 from .config import ConfigWarning, load_config
 from suspension_plant.plant import PlantFault
 
-from .simulate import evaluate, run
+from .simulate import NoEquilibrium, evaluate, run
 
 
 @dataclass(frozen=True)
@@ -42,11 +42,11 @@ AXES = {
     "mass_mismatch": Axis("mass_mismatch", "controller's body mass and inertias / true", False,
                           lambda v, c: [f"body_controller.model.vehicle.{k}={float(v) * c.shared['vehicle.' + k]!r}"
                                         for k in ("body_mass", "roll_inertia", "pitch_inertia")],
-                          (0.7, 0.85, 1.0, 1.15, 1.3)),
+                          (0.9, 0.95, 1.0, 1.05, 1.1)),
     "area_mismatch": Axis("area_mismatch", "controller's piston area / true", False,
                           lambda v, c: [f"strut_controller.model.strut.piston_area="
                                         f"{float(v) * c.shared['strut.piston_area']!r}"],
-                          (0.7, 0.85, 1.0, 1.15, 1.3)),
+                          (0.9, 0.95, 1.0, 1.02, 1.05, 1.1)),
 }
 
 
@@ -112,10 +112,10 @@ def _point(config, controller, value, seeds, roads):
     each seed alone, so that the seeds that fail are reported as failed and the rest still count."""
     try:
         return _rows(config, controller, value, seeds, roads)
-    except PlantFault as fault:
+    except (PlantFault, NoEquilibrium) as fault:
         if len(seeds) == 1:
             return [{"controller": controller, "value": value, "seed": seeds[0], "Jc": None, "Ja": None,
-                     "fault": str(fault).partition(": ")[2]}]
+                     "fault": str(fault).partition(": ")[2] if isinstance(fault, PlantFault) else str(fault)}]
     return [_point(config, controller, value, [seed], roads[b:b + 1])[0] for b, seed in enumerate(seeds)]
 
 

@@ -1,0 +1,91 @@
+"""ROS 2 node `body_controller`: the upper level. /body/odom + /body/accel of tick k -> one
+`body_law.step` -> /<c>/requested_force (F_r, F_r') for each corner, stamped t_k."""
+
+import sys
+
+from suspension_sil import topics as T
+from suspension_sil.rosnode import GraphNode, LocalParam, main_for
+
+from . import registry
+from ._node_settings import build_law, setting_params
+from .settings import BODY_SECTION
+
+
+def _node_class():
+    from geometry_msgs.msg import AccelStamped
+    from nav_msgs.msg import Odometry
+    from sensor_msgs.msg import JointState
+
+    class BodyController(GraphNode()):
+        SECTION = BODY_SECTION
+
+        def extra_parameters(self, config):
+            # the controller is chosen before the laws' settings can be declared
+            self.declare_parameter("controller", "sliding")
+            name = self.get_parameter("controller").value
+            if name not in registry.names():
+                raise SystemExit(f"body_controller: unknown controller {name!r}; known: {', '.join(registry.names())}")
+            self.undeclare_parameter("controller")
+            spec = registry.get(name)
+            if spec.body_law is None:
+                raise SystemExit(f"body_controller: controller {name!r} has no body law (do not start this node)")
+            return [LocalParam("controller", name, "controller under test", choices=registry.names()),
+                    LocalParam("duration", 10.0, "simulated time of the run [s]", low=1e-6),
+                    LocalParam("graph", T.node_keys(), "fully qualified names of the graph's nodes")] \
+                + setting_params(spec, BODY_SECTION, config)
+
+        def __init__(self, args=None, cli_args=None):
+            super().__init__("body_controller", args, cli_args)
+            rate = self.config.shared["control_rate_hz"]
+            self.n = int(round(self.param("duration") * rate))
+            self.msgs = T.Messages(T.period_ns(rate))
+            self.spec, self.law = build_law(self, BODY_SECTION,
+                                            lambda spec, model, s: spec.make_body_law(model, s, 1.0 / rate))
+            graph = self.param("graph")
+            qos = T.tick_qos()
+            self.pubs = []
+            for c in T.CORNERS:
+                name = T.corner_topic(c, T.REQUESTED_FORCE)
+                self.pubs.append((self.create_publisher(JointState, name, qos), T.subscriber_count(name, graph), name))
+            self.create_subscription(Odometry, "/body/odom", lambda m: self.on_input(0, m), qos)
+            self.create_subscription(AccelStamped, "/body/accel", lambda m: self.on_input(1, m), qos)
+            self.pending = {}
+            self.ready = False
+            self._gate = self.create_timer(0.01, self.check_ready, clock=self.steady)
+            self._out = [JointState(name=["strut"]) for _ in T.CORNERS]
+
+        def check_ready(self):
+            if self.matched([(p, n) for p, n, _ in self.pubs]):
+                self.ready = True
+                self._gate.cancel()
+                self.process()
+
+        def on_input(self, slot, msg):
+            k = self.msgs.tick(msg)
+            self.pending.setdefault(k, [None, None])[slot] = msg
+            self.process()
+
+        def process(self):
+            if not self.ready:
+                return
+            for k in sorted(self.pending):
+                odom, accel = self.pending[k]
+                if odom is None or accel is None:
+                    continue
+                del self.pending[k]
+                force, rate = self.law.step(T.body_measurement(odom, accel))
+                for i, (pub, _, name) in enumerate(self.pubs):
+                    pub.publish(self.msgs.requested_force(force[0, i], rate[0, i], k, self._out[i]))
+                    self.count(name)
+                if k >= self.n:
+                    self.finish()
+
+    return BodyController
+
+
+def main(args=None):
+    return main_for(_node_class(), args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,82 @@
+"""`suspension-sil run`: the ROS 2 graph on a scenario (lockstep or real time), recorded and reported."""
+
+import datetime
+import json
+import shlex
+import sys
+from pathlib import Path
+
+from ..cli import out_dir, print_json
+from ..scenario import add_scenario_arguments, scenario_config
+
+
+def add_parser(sub):
+    p = sub.add_parser("run", help="run the ROS 2 graph (one process per node), record run.mcap, write a report")
+    add_scenario_arguments(p)
+    p.add_argument("--realtime", action="store_true", help="pace the plant to wall time (default: lockstep)")
+    p.add_argument("--composed", action="store_true", help="every node in one process (EventsExecutor)")
+    p.add_argument("--domain-id", type=int, default=None, metavar="D",
+                   help="ROS_DOMAIN_ID (default: derived from the PID); discovery is localhost only "
+                        "unless ROS_AUTOMATIC_DISCOVERY_RANGE says otherwise")
+    p.add_argument("--out", default=None, metavar="DIR", help="folder for run.mcap, report.json, report.png, logs/ "
+                   "(default runs/<timestamp>)")
+    p.add_argument("--timeout", type=float, default=None, metavar="S",
+                   help="fail if the run takes longer than this wall time (default 60 s + 20 x duration)")
+    p.add_argument("--json", action="store_true", help="print report.json instead of the summary")
+    p.set_defaults(func=main)
+
+
+def main(args):
+    from ..launch import LaunchError, default_domain_id, graph_plan, launch
+    from ..report import ReportError, build_report, report_figure
+    from .simulate import summary
+
+    config = scenario_config(args)
+    out = out_dir(args.out or Path("runs") / datetime.datetime.now().strftime("%Y%m%d-%H%M%S"))
+    (out / "params.yaml").write_text(config.to_ros_yaml())
+    command_line = "suspension-sil " + shlex.join(sys.argv[1:])
+    plan = graph_plan(args.controller, args.duration, out / "params.yaml", out / "run.mcap", args.realtime,
+                      command_line)
+    domain = default_domain_id() if args.domain_id is None else args.domain_id
+    timeout = args.timeout if args.timeout is not None else 60.0 + 20.0 * args.duration
+    mode = "realtime" if args.realtime else "lockstep"
+    if not args.json:
+        print(f"graph: {len(plan)} nodes{' in one process' if args.composed else ''}, {mode}, domain {domain}, "
+              f"{args.duration:g} s of {args.controller} on the {args.road} road; out {out}", flush=True)
+    try:
+        launched = launch(plan, str(out), domain, composed=args.composed, timeout=timeout,
+                          echo=lambda m: print(m, file=sys.stderr))
+        report = build_report(out / "run.mcap", config, args.controller, mode, launched["nodes"], args.duration)
+    except (LaunchError, ReportError) as exc:
+        print(f"suspension-sil run: {exc}", file=sys.stderr)
+        return 1
+    except KeyboardInterrupt as exc:
+        print(f"suspension-sil run: interrupted ({exc}); every node stopped; partial bag in {out / 'run.mcap'}",
+              file=sys.stderr)
+        return 130
+    report.update(preset=args.preset, road=args.road, power=args.power, seed=args.seed,
+                  composed=args.composed, domain_id=domain, dead_nodes=launched["dead"],
+                  launcher_wall_time_s=launched["wall_time_s"])
+    traces = report.pop("traces")
+    report_figure({**report, "traces": traces}, out / "report.png",
+                  f"graph run ({mode}): {args.controller} vs passive, {args.preset} preset, {args.road} road, "
+                  f"P = {args.power:g}, seed {args.seed}")
+    (out / "report.json").write_text(json.dumps(report, indent=2) + "\n")
+    if args.json:
+        print_json(report)
+        return 0
+    print(summary({"controller": args.controller, "preset": args.preset, "road": args.road, "power": args.power,
+                   "seed": args.seed, "duration_s": args.duration, **report}))
+    bad = {t: v for t, v in report["topics"].items() if v["expected"] is not None and v["expected"] != v["recorded"]}
+    rtf = report["real_time_factor"]
+    print(f"  {mode}: real-time factor {rtf:.2f}; {sum(v['recorded'] for v in report['topics'].values())} messages "
+          f"on {len(report['topics'])} topics, " + ("none dropped" if not bad else f"MISMATCH {bad}"))
+    if report["faults"]:
+        print("  faults: " + "; ".join(f"{f['corner']} {f['kind']} {f['start']:.3f}-{f['end']:.3f} s"
+                                       for f in report["faults"]))
+    if mode == "realtime":
+        t = report["timing"]
+        print(f"  jitter mean {1e6 * t.get('jitter_mean_s', 0):.0f} us, p99 {1e6 * t.get('jitter_p99_s', 0):.0f} us, "
+              f"deadline misses {t.get('deadline_misses')}, missed commands {t.get('missed_commands')}")
+    print(f"  written: {out / 'run.mcap'}, {out / 'report.json'}, {out / 'report.png'}")
+    return 0

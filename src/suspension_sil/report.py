@@ -1,0 +1,141 @@
+"""The report of a graph run, computed from its bag exactly as `simulate.evaluate` computes it
+from the batch traces: Trace of the active and the passive plant -> `compute_metrics`."""
+
+import json
+
+import numpy as np
+
+from metrics.bag import bag_info, read_messages, read_metadata
+from metrics.comfort import Trace, compute_metrics
+from suspension_plant import parameters as P
+from suspension_plant.corners import CORNERS
+
+from . import topics as T
+
+PASSIVE_ACCEL = T.absolute(T.PASSIVE_NS, T.BODY_ACCEL)
+
+
+class ReportError(RuntimeError):
+    """The bag does not hold a complete run (a tick missing on a topic, no final plant status)."""
+
+
+def read_traces(bag, config, n):
+    """Per-tick arrays (ticks 0..n) from the bag, core signs, and the latest status of each node."""
+    dt_ns = T.period_ns(config.shared["control_rate_hz"])
+    nan = lambda *shape: np.full((n + 1,) + shape, np.nan)  # noqa: E731
+    tr = {"heave_acc": nan(), "roll_acc": nan(), "pitch_acc": nan(), "stroke": nan(4), "cylinder_pressure": nan(4),
+          "tyre_force": nan(4), "valve_flow": nan(4), "passive_acc": nan(3)}
+    statuses = {}
+    wanted = ["/body/accel", PASSIVE_ACCEL, "/plant/corners", T.DIAGNOSTICS] + \
+        [T.corner_topic(c, T.STRUT_STATE) for c in CORNERS]
+    present = set(bag_info(bag)["topics"])
+    for m in read_messages(bag, [t for t in wanted if t in present]):
+        msg = m.message
+        if m.topic == T.DIAGNOSTICS:
+            for st in msg.status:
+                values = {}
+                for kv in st.values:
+                    try:
+                        values[kv.key] = json.loads(kv.value)
+                    except ValueError:
+                        values[kv.key] = kv.value
+                statuses[st.name] = {"level": st.level[0] if isinstance(st.level, bytes) else st.level,
+                                     "message": st.message, "values": values}
+            continue
+        k = T.stamp_tick(msg.header.stamp, dt_ns)
+        if not 0 <= k <= n:
+            continue
+        if m.topic == "/body/accel":
+            tr["heave_acc"][k], tr["roll_acc"][k], tr["pitch_acc"][k] = T.accel_core(msg)
+        elif m.topic == PASSIVE_ACCEL:
+            tr["passive_acc"][k] = T.accel_core(msg)
+        elif m.topic == "/plant/corners":
+            tr["tyre_force"][k] = msg.effort
+            tr["valve_flow"][k] = msg.velocity
+        else:
+            i = CORNERS.index(m.topic.split("/")[1])
+            tr["stroke"][k, i] = msg.position[0]
+            tr["cylinder_pressure"][k, i] = msg.position[1]
+    return tr, statuses
+
+
+def _finite(tr, name, topic):
+    bad = np.flatnonzero(~np.all(np.isfinite(tr[name][1:].reshape(tr[name].shape[0] - 1, -1)), axis=1))
+    if bad.size:
+        raise ReportError(f"{topic}: {bad.size} tick(s) missing in the bag, first t = {(bad[0] + 1):d} ticks")
+    return tr[name][1:]
+
+
+def build_report(bag, config, controller, mode, nodes, duration):
+    """The report dict: Jc, Ja, metrics (simulate's schema), topics, nodes, mode, faults, timing."""
+    rate = config.shared["control_rate_hz"]
+    dt = 1.0 / rate
+    n = int(round(duration * rate))
+    tr, statuses = read_traces(bag, config, n)
+    plant = statuses.get("/plant", {}).get("values", {})
+    if not plant.get("finished"):
+        raise ReportError("the bag holds no final status of /plant: the run did not complete")
+    p = P.pack(config.shared)
+    active = Trace(dt, _finite(tr, "heave_acc", "/body/accel"), tr["roll_acc"][1:], tr["pitch_acc"][1:],
+                   _finite(tr, "stroke", "/<c>/strut_state"), _finite(tr, "tyre_force", "/plant/corners"),
+                   tr["cylinder_pressure"][1:], tr["valve_flow"][1:], np.array(plant["liftoff_time_s"]),
+                   np.array(plant["bump_stop_time_s"]), np.array(plant["valve_saturated_ticks"], dtype=np.int64))
+    pa = _finite(tr, "passive_acc", PASSIVE_ACCEL)
+    zeros = np.zeros((n, 4))
+    passive = Trace(dt, pa[:, 0], pa[:, 1], pa[:, 2], zeros, zeros, zeros, zeros)
+    static_tyre = np.array(plant["static_force"]) + p[P.WHEEL_MASS] * p[P.GRAVITY]
+    result = compute_metrics(active, passive, p[P.STROKE_MAX], static_tyre, config.nodes["metrics"]["warmup"])
+
+    info = bag_info(bag)
+    meta = read_metadata(bag).get("suspension_sil", {})
+    own = json.loads(meta.get("published_by_recorder", "{}"))
+    expected = {}
+    for name, st in statuses.items():
+        if name == "/metrics":
+            continue
+        for topic, count in (st["values"].get("published") or {}).items():
+            expected[topic] = expected.get(topic, 0) + count
+    diag_own = (statuses.get("/metrics", {}).get("values", {}).get("published") or {}).get(T.DIAGNOSTICS, 0)
+    expected[T.DIAGNOSTICS] = expected.get(T.DIAGNOSTICS, 0) + diag_own
+    for topic in (T.RECORDER_ACK, T.COMFORT):
+        if topic in own:
+            expected[topic] = own[topic]
+    topics = {name: {"type": t["type"], "expected": expected.get(name), "recorded": t["count"]}
+              for name, t in info["topics"].items()}
+    timing = {k: plant.get(k) for k in ("wall_time_s", "jitter_mean_s", "jitter_p99_s", "jitter_max_s",
+                                        "deadline_misses") if k in plant}
+    timing["missed_commands"] = plant.get("missed_commands")
+    timing["late_commands"] = plant.get("late_commands")
+    return {"controller": controller, "mode": mode, "duration_s": duration, **result,
+            "real_time_factor": plant.get("real_time_factor"), "timing": timing,
+            "faults": plant.get("faults", []), "nodes": list(nodes), "topics": topics,
+            "node_status": {k: {"level": v["level"], "message": v["message"]} for k, v in statuses.items()},
+            "traces": tr}
+
+
+def report_figure(report, path, title):
+    """Body accelerations against passive and strokes, from the report's traces (PNG)."""
+    from .plots import plt
+    tr = report["traces"]
+    n = tr["heave_acc"].shape[0] - 1
+    dt = report["duration_s"] / n
+    t = np.arange(1, n + 1) * dt
+    fig, ax = plt.subplots(3, 1, figsize=(11, 8), constrained_layout=True, sharex=True)
+    fig.suptitle(title)
+    ax[0].plot(t, tr["passive_acc"][1:, 0], lw=0.6, color="0.6", label="passive")
+    ax[0].plot(t, tr["heave_acc"][1:], lw=0.6, label=report["controller"])
+    ax[0].set_ylabel("heave acc [m/s²]")
+    ax[1].plot(t, np.hypot(tr["passive_acc"][1:, 1], tr["passive_acc"][1:, 2]), lw=0.6, color="0.6", label="passive")
+    ax[1].plot(t, np.hypot(tr["roll_acc"][1:], tr["pitch_acc"][1:]), lw=0.6, label=report["controller"])
+    ax[1].set_ylabel("angular acc [rad/s²]")
+    for i, c in enumerate(CORNERS):
+        ax[2].plot(t, 1e3 * tr["stroke"][1:, i], lw=0.6, label=c)
+    ax[2].set_ylabel("stroke [mm]")
+    ax[2].set_xlabel("t [s]")
+    for f in report["faults"]:
+        for a in ax:
+            a.axvspan(f["start"], f["end"] + dt, color="red" if f["kind"] == "passive" else "orange", alpha=0.2)
+    for a in ax:
+        a.legend(loc="upper right", fontsize=8)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)

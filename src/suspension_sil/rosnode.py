@@ -1,0 +1,334 @@
+"""What every node of the graph shares: parameters declared from `schema` (descriptions, ranges,
+read-only), the configuration loaded from ``--params-file`` with our YAML loader, run-time
+validation, diagnostics with publication counts, the discovery gate, and `main`.
+
+Parameters. A node declares the shared (``/**``) parameters and those of its own section with
+the values of ``load_config(preset, <every --params-file given>)``, so ``--ros-args --params-file
+config/paper.yaml`` and ``-p key:=value`` both work, for namespaced nodes too (the file's
+``strut_controller`` section applies to ``/fr/strut_controller``). Every value is then checked
+again by the configuration loader (ranges, choices, cross checks) and a bad one stops the node
+with the loader's message. A parameter set at run time goes through the same check and is
+refused with its reason; schema parameters are read-only (the plant packs them once).
+"""
+
+import json
+import math
+import sys
+import time
+
+from suspension_sil import schema
+from suspension_sil.config import ConfigError, load_config
+from suspension_sil.topics import DIAGNOSTICS, status_qos
+
+
+def params_files(args):
+    """The paths given with --params-file inside --ros-args sections of `args`."""
+    files, in_ros = [], False
+    it = iter(args or [])
+    for a in it:
+        if a == "--ros-args":
+            in_ros = True
+        elif a == "--":
+            in_ros = False
+        elif in_ros and a == "--params-file":
+            files.append(next(it, None))
+        elif in_ros and a.startswith("--params-file="):
+            files.append(a.split("=", 1)[1])
+    return [f for f in files if f]
+
+
+class LocalParam:
+    """A node-local parameter (not in the configuration files): name, default, description,
+    (min, max), read_only, choices."""
+
+    def __init__(self, name, default, description, low=None, high=None, read_only=True, choices=None):
+        self.name, self.default, self.description = name, default, description
+        self.low, self.high, self.read_only, self.choices = low, high, read_only, choices
+
+    def check(self, value):
+        if self.choices is not None and value not in self.choices:
+            raise ValueError(f"{self.name} must be one of {', '.join(map(str, self.choices))}, got {value!r}")
+        if isinstance(self.default, (int, float)) and not isinstance(self.default, bool):
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+                raise ValueError(f"{self.name} must be a finite number, got {value!r}")
+            if self.low is not None and value < self.low:
+                raise ValueError(f"{self.name} must be >= {self.low:g}, got {value!r}")
+            if self.high is not None and value > self.high:
+                raise ValueError(f"{self.name} must be <= {self.high:g}, got {value!r}")
+        return value
+
+
+def _descriptor(description, ptype, read_only, low=None, high=None, constraints="", is_int=False):
+    from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
+    d = ParameterDescriptor(description=description, type=ptype, read_only=read_only,
+                            additional_constraints=constraints)
+    if low is not None or high is not None:
+        if is_int:
+            d.integer_range = [IntegerRange(from_value=int(schema.INT64_MIN if low is None else low),
+                                            to_value=int(schema.INT64_MAX if high is None else high), step=0)]
+        else:
+            d.floating_point_range = [FloatingPointRange(from_value=-math.inf if low is None else float(low),
+                                                         to_value=math.inf if high is None else float(high),
+                                                         step=0.0)]
+    return d
+
+
+def _ptype(value):
+    from rcl_interfaces.msg import ParameterType
+    if isinstance(value, bool):
+        return ParameterType.PARAMETER_BOOL
+    if isinstance(value, int):
+        return ParameterType.PARAMETER_INTEGER
+    if isinstance(value, float):
+        return ParameterType.PARAMETER_DOUBLE
+    if isinstance(value, str):
+        return ParameterType.PARAMETER_STRING
+    if isinstance(value, (list, tuple)) and value and all(isinstance(v, str) for v in value):
+        return ParameterType.PARAMETER_STRING_ARRAY
+    return ParameterType.PARAMETER_DOUBLE_ARRAY
+
+
+def make_graph_node(base):
+    """The GraphNode class on rclpy's Node (imported late: the core never imports rclpy)."""
+
+    class GraphNode(base):
+        """A Node of the graph. Subclasses give `SECTION` (their config section or None) and
+        `LOCAL` (tuple of LocalParam), and call `super().__init__(name, args)`."""
+
+        SECTION = None
+        LOCAL = ()
+
+        def __init__(self, name, args=None, cli_args=None):
+            from rcl_interfaces.msg import SetParametersResult
+            from rclpy.clock import Clock, ClockType
+            super().__init__(name, cli_args=cli_args)
+            self._SetParametersResult = SetParametersResult
+            self.steady = Clock(clock_type=ClockType.STEADY_TIME)
+            self.exit_code = 0
+            self.finished = False
+            self.published = {}
+            self._param_specs = {}
+            self.config = self._load_parameters(args if args is not None else sys.argv)
+            self._started_wall = time.monotonic()
+            from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+            self._diag_types = (DiagnosticArray, DiagnosticStatus, KeyValue)
+            self._diag_pub = self.create_publisher(DiagnosticArray, DIAGNOSTICS, status_qos())
+            self._diag_timer = self.create_timer(1.0, self.publish_diagnostics, clock=self.steady)
+            self.add_on_set_parameters_callback(self._on_set)
+
+        # ---------------------------------------------------------------- parameters
+        def _load_parameters(self, args):
+            from rclpy.parameter import Parameter
+            self.declare_parameter("preset", "paper", _descriptor(
+                "base preset (paper, realistic or a YAML path) under the --params-file overlays",
+                _ptype(""), True))
+            preset = self.get_parameter("preset").value
+            files = params_files(args)
+            try:
+                config = load_config(preset, files)
+            except ConfigError as exc:
+                raise SystemExit(f"{self.get_fully_qualified_name()}: configuration error: {exc}") from None
+            sections = [schema.SHARED] + ([self.SECTION] if self.SECTION in schema.NODE_SECTIONS else [])
+            overrides = getattr(self, "_parameter_overrides", {})
+            for section in sections:
+                for key, p in schema.params(section).items():
+                    value = config.section(section)[key]
+                    self._fix_override_type(overrides, key, value, Parameter)
+                    ro = p.read_only
+                    d = _descriptor(f"{p.description} [{p.unit or '-'}]", _ptype(value), ro,
+                                    p.min if p.type == schema.FLOAT or p.type == schema.INT else None,
+                                    p.max if p.type == schema.FLOAT or p.type == schema.INT else None,
+                                    p.constraint_text(), is_int=p.type == schema.INT)
+                    self._declare(key, value, d, ("schema", section, p))
+            for lp in self.extra_parameters(config):
+                self._fix_override_type(overrides, lp.name, lp.default, Parameter)
+                d = _descriptor(lp.description, _ptype(lp.default), lp.read_only, lp.low, lp.high,
+                                "" if lp.choices is None else "one of " + ", ".join(map(str, lp.choices)),
+                                is_int=isinstance(lp.default, int) and not isinstance(lp.default, bool))
+                self._declare(lp.name, lp.default, d, ("local", None, lp))
+            # every value through the loader again: ranges, choices and cross checks of the schema
+            sets = []
+            for name, (kind, section, spec) in self._param_specs.items():
+                value = self.get_parameter(name).value
+                if kind == "local":
+                    try:
+                        spec.check(value)
+                    except ValueError as exc:
+                        raise SystemExit(f"{self.get_fully_qualified_name()}: parameter {exc}") from None
+                elif value != config.section(section)[name]:
+                    sets.append(f"{schema.qualified(section, name)}={_yaml(value)}")
+            if sets:
+                try:
+                    config = load_config(preset, files, sets)
+                except ConfigError as exc:
+                    raise SystemExit(f"{self.get_fully_qualified_name()}: configuration error: {exc}") from None
+            return config
+
+        def extra_parameters(self, config):
+            """Node-local parameters (LocalParam); default: the class's LOCAL."""
+            return self.LOCAL
+
+        @staticmethod
+        def _fix_override_type(overrides, name, value, Parameter):
+            # ROS reads `1` as an integer where a double is declared: accept it as the loader does
+            over = overrides.get(name)
+            if over is None:
+                return
+            v = over.value
+            if isinstance(value, float) and isinstance(v, int) and not isinstance(v, bool):
+                overrides[name] = Parameter(name, Parameter.Type.DOUBLE, float(v))
+            elif isinstance(value, list) and isinstance(v, (list, tuple)) and all(
+                    isinstance(e, int) and not isinstance(e, bool) for e in v):
+                overrides[name] = Parameter(name, Parameter.Type.DOUBLE_ARRAY, [float(e) for e in v])
+
+        def _declare(self, name, value, descriptor, spec):
+            from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
+            try:
+                self.declare_parameter(name, value, descriptor)
+            except (InvalidParameterTypeException, InvalidParameterValueException) as exc:
+                raise SystemExit(f"{self.get_fully_qualified_name()}: parameter {name}: {exc}") from None
+            self._param_specs[name] = spec
+
+        def param(self, name):
+            return self.get_parameter(name).value
+
+        def _on_set(self, parameters):
+            for p in parameters:
+                spec = self._param_specs.get(p.name)
+                if spec is None:
+                    continue
+                kind, section, s = spec
+                try:
+                    if kind == "schema":
+                        if s.read_only:
+                            raise ValueError("read-only for a run (the plant packs it, the road is seeded once)")
+                        s.normalise(p.value)
+                    else:
+                        if s.read_only:
+                            raise ValueError("read-only for a run")
+                        s.check(p.value)
+                except ValueError as exc:
+                    return self._SetParametersResult(successful=False, reason=f"{p.name}: {exc}")
+            return self._SetParametersResult(successful=True)
+
+        # ---------------------------------------------------------------- publishing and status
+        def count(self, topic, n=1):
+            self.published[topic] = self.published.get(topic, 0) + n
+
+        def status(self):
+            """(level, message, {key: value}) of this node; subclasses add their own."""
+            if getattr(self, "_fatal", None):
+                return 2, self._fatal, {}
+            return 0, "finished" if self.finished else "running", {}
+
+        def publish_diagnostics(self, final=False):
+            DiagnosticArray, DiagnosticStatus, KeyValue = self._diag_types
+            level, message, values = self.status()
+            if getattr(self, "_fatal", None):
+                level, message = 2, self._fatal
+            self.count(DIAGNOSTICS)  # this message included
+            values = {"finished": self.finished, "published": self.published, **values}
+            st = DiagnosticStatus(level=bytes([level]), name=self.get_fully_qualified_name(),
+                                  message=message, hardware_id="suspension_sil",
+                                  values=[KeyValue(key=k, value=json.dumps(v)) for k, v in values.items()])
+            arr = DiagnosticArray(status=[st])
+            arr.header.stamp = self.get_clock().now().to_msg()
+            self._diag_pub.publish(arr)
+
+        def finish(self):
+            """Mark the node's work done: a last status with its final counts, no more periodic ones."""
+            if self.finished:
+                return
+            self.finished = True
+            self._diag_timer.cancel()
+            self.publish_diagnostics()
+
+        def fail(self, message):
+            """A fatal error: log it, say it in /diagnostics, and stop the node (exit code 1)."""
+            self.get_logger().error(message)
+            self.exit_code = 1
+            self._fatal = message
+            try:
+                self.publish_diagnostics()
+            except Exception:  # noqa: BLE001 - the message above is what matters
+                pass
+            raise SystemExit(message)
+
+        def close(self):
+            """Release files and the like (the node is about to be destroyed)."""
+
+        # ---------------------------------------------------------------- discovery gate
+        def matched(self, publishers):
+            """True when each (publisher, wanted subscriber count) pair has its subscribers."""
+            return all(pub.get_subscription_count() >= n for pub, n in publishers)
+
+    return GraphNode
+
+
+def _yaml(value):
+    if isinstance(value, str):
+        return value
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, (list, tuple)):
+        return "[" + ", ".join(repr(float(v)) for v in value) + "]"
+    return repr(value)
+
+
+_GRAPH_NODE = None
+
+
+def GraphNode():
+    """The GraphNode base class (built on first use)."""
+    global _GRAPH_NODE
+    if _GRAPH_NODE is None:
+        from rclpy.node import Node
+        _GRAPH_NODE = make_graph_node(Node)
+    return _GRAPH_NODE
+
+
+def spin(nodes, until=None):
+    """Spin nodes on one EventsExecutor until `until()` is true (checked every 50 ms) or shutdown.
+    Returns normally on Ctrl-C / SIGTERM (rclpy's ExternalShutdownException)."""
+    import rclpy
+    from rclpy.executors import ExternalShutdownException
+    from rclpy.experimental import EventsExecutor
+    executor = EventsExecutor()
+    for n in nodes:
+        executor.add_node(n)
+    try:
+        if until is None:
+            executor.spin()
+        else:
+            while rclpy.ok() and not until():
+                executor.spin_once(timeout_sec=0.05)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        executor.shutdown(timeout_sec=0.5)
+
+
+def main_for(cls, args=None):
+    """`main(args=None)` of a node: init, build the node, spin, close, exit code."""
+    import rclpy
+    argv = list(sys.argv if args is None else args)
+    rclpy.init(args=argv)
+    node = None
+    code = 0
+    try:
+        node = cls(args=argv)
+        spin([node], until=lambda: getattr(node, "done", False))
+        code = node.exit_code
+    except SystemExit as exc:
+        print(exc, file=sys.stderr) if isinstance(exc.code, str) else None
+        code = 1 if exc.code not in (0, None) else 0
+    except (KeyboardInterrupt,):
+        code = 0
+    finally:
+        if node is not None:
+            try:
+                node.close()
+            finally:
+                node.destroy_node()
+        rclpy.try_shutdown()
+    return code

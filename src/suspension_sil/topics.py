@@ -1,0 +1,378 @@
+"""The ROS 2 topic contract of the graph, in one place: names, types, QoS, who publishes and who
+subscribes, and every conversion between the core's arrays and messages.
+
+Units are SI throughout. Every per-tick message is stamped with the SIM time of its tick,
+t_k = k * period (`tick_stamp`), so a message says which control tick it belongs to.
+
+Signs. The core uses z up, roll theta positive left side up, pitch phi positive FRONT UP (the
+paper's sign, `suspension_plant.model`). REP 103 (x forward, y left, z up) has positive rotation
+about +x = left side up (same as the core) and positive rotation about +y = NOSE DOWN. So every
+pitch, pitch rate and pitch acceleration is NEGATED in messages; roll and heave are not. The
+conversions below are the only place that flips it.
+
+Body acceleration. `/body/accel` (geometry_msgs/AccelStamped) carries the body's kinematic
+accelerations as the core computes them: linear.z = z_s'' with gravity balanced (0 at rest, NOT
+the +g a strapdown IMU reads), angular.x = theta'', angular.y = -phi''. sensor_msgs/Imu was not
+used because it has no field for angular accelerations, which the body law needs, and its
+linear_acceleration convention includes gravity.
+
+JointState as a stamped named vector. Strut, valve, road and per-corner plant signals use
+sensor_msgs/JointState (stamped, named, float64): the meaning of every entry is in TOPICS and in
+the converters' docstrings; unused entries are NaN.
+"""
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from suspension_plant import model as m
+from suspension_plant.corners import CORNERS, N_CORNERS
+
+# ---------------------------------------------------------------- names
+
+CLOCK = "/clock"
+ROAD = "/road"
+DIAGNOSTICS = "/diagnostics"
+RECORDER_ACK = "/metrics/ack"
+COMFORT = "/metrics/comfort"
+PASSIVE_NS = "/passive"
+# relative names: resolved in the node's namespace ("/" for the active plant, "/passive" for the twin,
+# "/<corner>" for a strut node)
+BODY_ODOM = "body/odom"
+BODY_ACCEL = "body/accel"
+PLANT_CORNERS = "plant/corners"
+STRUT_STATE = "strut_state"
+REQUESTED_FORCE = "requested_force"
+VALVE_COMMAND = "valve_command"
+
+ODOM_FRAME = "odom"
+BASE_FRAME = "base_link"
+STRUT_JOINTS = ("piston", "cylinder", "accumulator")
+
+
+def corner_topic(corner, name):
+    """Absolute name of a per-corner topic, e.g. ("fr", "valve_command") -> /fr/valve_command."""
+    return f"/{corner}/{name}"
+
+
+def absolute(namespace, name):
+    """Absolute name of relative topic `name` in `namespace` ("/" or "/passive")."""
+    return f"{namespace.rstrip('/')}/{name}"
+
+
+# ---------------------------------------------------------------- QoS
+
+def _qos():
+    from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+    return QoSProfile, ReliabilityPolicy, HistoryPolicy, DurabilityPolicy
+
+
+#: depth of every per-tick topic: lockstep keeps the backlog below `recorder_lag` ticks (20 by
+#: default), real time at 1 kHz buffers half a second of a stalled subscriber
+TICK_DEPTH = 500
+
+
+def tick_qos():
+    """Per-tick data: reliable, volatile, keep last TICK_DEPTH (KEEP_ALL throttles rclpy)."""
+    QoSProfile, Rel, Hist, Dur = _qos()
+    return QoSProfile(history=Hist.KEEP_LAST, depth=TICK_DEPTH, reliability=Rel.RELIABLE,
+                      durability=Dur.VOLATILE)
+
+
+def clock_qos():
+    """/clock publisher: reliable so the recorder can keep every sample; a rosgraph-convention
+    subscriber (best effort, depth 1, as rclpy's TimeSource) matches it too."""
+    return tick_qos()
+
+
+def status_qos():
+    """/diagnostics, /metrics/comfort, /metrics/ack: reliable, volatile, depth 100."""
+    QoSProfile, Rel, Hist, Dur = _qos()
+    return QoSProfile(history=Hist.KEEP_LAST, depth=100, reliability=Rel.RELIABLE, durability=Dur.VOLATILE)
+
+
+# ---------------------------------------------------------------- the table
+
+@dataclass(frozen=True)
+class Topic:
+    """One topic: absolute name, type (pkg/msg/Type), publisher node, subscriber nodes (node
+    keys of `graph_nodes`), rate, units, per_tick (one message per control tick)."""
+
+    name: str
+    type: str
+    publisher: str
+    subscribers: tuple
+    rate: str
+    units: str
+    per_tick: bool = True
+
+    @property
+    def qos(self):
+        return "reliable, volatile, keep last 500" if self.per_tick else "reliable, volatile, keep last 100"
+
+
+def node_keys(controller_has_body=True):
+    """Fully qualified names of the nodes of a graph (the `graph` parameter every node gets)."""
+    nodes = ["/road_generator", "/plant", f"{PASSIVE_NS}/plant"]
+    if controller_has_body:
+        nodes.append("/body_controller")
+    nodes += [f"/{c}/strut_controller" for c in CORNERS]
+    nodes.append("/metrics")
+    return nodes
+
+
+def topics(graph=None):
+    """The topic table of a graph (list of Topic), given the node names it runs (default: the full
+    graph of a controller with a body law)."""
+    graph = list(graph or node_keys())
+    body = "/body_controller" in graph
+    passive = f"{PASSIVE_NS}/plant" in graph
+    rec = ["/metrics"] if "/metrics" in graph else []
+    struts = [f"/{c}/strut_controller" for c in CORNERS]
+    table = [
+        Topic(CLOCK, "rosgraph_msgs/msg/Clock", "/plant",
+              tuple(["/road_generator"] + ([f"{PASSIVE_NS}/plant"] if passive else []) + rec),
+              "1 per tick", "s (sim time)"),
+        Topic(ROAD, "sensor_msgs/msg/JointState", "/road_generator",
+              tuple(["/plant"] + ([f"{PASSIVE_NS}/plant"] if passive else []) + rec), "1 per tick",
+              "name [fr, fl, rl, rr], position z_r [m] up, at the stamp's tick"),
+        Topic("/body/odom", "nav_msgs/msg/Odometry", "/plant", tuple((["/body_controller"] if body else []) + rec),
+              "1 per tick", "pose.position.z z_s [m]; orientation q(roll theta, pitch -phi) ; "
+              "twist.linear.z z_s' [m/s], twist.angular.x theta' , .y -phi' [rad/s] (Euler-angle rates)"),
+        Topic("/body/accel", "geometry_msgs/msg/AccelStamped", "/plant",
+              tuple((["/body_controller"] if body else []) + rec), "1 per tick",
+              "linear.z z_s'' [m/s^2] (gravity balanced), angular.x theta'', .y -phi'' [rad/s^2]"),
+    ]
+    for c in CORNERS:
+        table.append(Topic(corner_topic(c, STRUT_STATE), "sensor_msgs/msg/JointState", "/plant",
+                           tuple([f"/{c}/strut_controller"] + rec), "1 per tick",
+                           "name [piston, cylinder, accumulator]; position [s_c m, p_c Pa, p_a Pa]; "
+                           "velocity [s_c' m/s, nan, nan]; effort [F_s N (load cell), nan, nan]"))
+    table.append(Topic(absolute("/", PLANT_CORNERS), "sensor_msgs/msg/JointState", "/plant", tuple(rec),
+                       "1 per tick", "name [fr, fl, rl, rr]; position z_us [m]; velocity applied valve "
+                       "flow u [m^3/s] (after dead zone, saturation); effort tyre force F_t [N]"))
+    if body:
+        for c in CORNERS:
+            table.append(Topic(corner_topic(c, REQUESTED_FORCE), "sensor_msgs/msg/JointState", "/body_controller",
+                               tuple([f"/{c}/strut_controller"] + rec), "1 per tick",
+                               "name [strut]; effort [F_r N]; velocity [F_r' N/s]"))
+    for c in CORNERS:
+        table.append(Topic(corner_topic(c, VALVE_COMMAND), "sensor_msgs/msg/JointState", f"/{c}/strut_controller",
+                           tuple(["/plant"] + rec), "1 per tick", "name [valve]; velocity [u commanded m^3/s]"))
+    if passive:
+        table.append(Topic(absolute(PASSIVE_NS, BODY_ACCEL), "geometry_msgs/msg/AccelStamped",
+                           f"{PASSIVE_NS}/plant", tuple(rec), "1 per tick",
+                           "as /body/accel, passive twin (u = 0)"))
+    table.append(Topic(DIAGNOSTICS, "diagnostic_msgs/msg/DiagnosticArray", "every node", tuple(rec),
+                       "1 Hz + start + final", "KeyValue strings (JSON)", per_tick=False))
+    if rec:
+        table.append(Topic(RECORDER_ACK, "std_msgs/msg/Header", "/metrics", ("/plant",),
+                           "every 10 ticks + 50 Hz when changed", "stamp = last tick recorded on every "
+                           "plant and road topic", per_tick=False))
+        table.append(Topic(COMFORT, "diagnostic_msgs/msg/DiagnosticArray", "/metrics", (),
+                           "2 Hz", "live Jc, Ja [-] and RMS values", per_tick=False))
+    return table
+
+
+def subscriber_count(topic_name, graph):
+    """How many subscriptions a publisher of `topic_name` waits for before its first message."""
+    for t in topics(graph):
+        if t.name == topic_name:
+            return len(t.subscribers)
+    raise KeyError(f"{topic_name} is not a topic of this graph")
+
+
+def message_class(type_name):
+    """The rclpy class of 'pkg/msg/Type'."""
+    import importlib
+    pkg, ns, name = type_name.split("/")
+    return getattr(importlib.import_module(f"{pkg}.{ns}"), name)
+
+
+def table_markdown(graph=None):
+    """The README table of the topics."""
+    rows = ["| topic | type | rate | publisher | subscribers | units / layout | QoS |", "|---|---|---|---|---|---|---|"]
+    for t in topics(graph):
+        rows.append(f"| `{t.name}` | {t.type} | {t.rate} | {t.publisher} | {', '.join(t.subscribers) or '-'} "
+                    f"| {t.units} | {t.qos} |")
+    return "\n".join(rows)
+
+
+# ---------------------------------------------------------------- time
+
+def period_ns(rate_hz):
+    """Control period [ns]; refuses a rate whose period is not a whole number of nanoseconds
+    (stamps would not name ticks exactly)."""
+    ns = 1e9 / float(rate_hz)
+    if abs(ns - round(ns)) > 1e-6:
+        raise ValueError(f"control_rate_hz {rate_hz} gives a period of {ns} ns, not whole nanoseconds")
+    return int(round(ns))
+
+
+def tick_stamp(msg_stamp, k, dt_ns):
+    """Write the stamp of tick k (t_k = k dt) into a builtin_interfaces/Time."""
+    ns = k * dt_ns
+    msg_stamp.sec = ns // 1_000_000_000
+    msg_stamp.nanosec = ns % 1_000_000_000
+
+
+def stamp_tick(stamp, dt_ns):
+    """The tick index of a stamp."""
+    return int(round((stamp.sec * 1_000_000_000 + stamp.nanosec) / dt_ns))
+
+
+def raw_stamp_ns(data):
+    """Stamp [ns] of a raw little-endian CDR message that starts with a std_msgs/Header or is a
+    rosgraph_msgs/Clock (both begin with builtin_interfaces/Time), without deserialising."""
+    sec = int.from_bytes(data[4:8], "little", signed=True)
+    return sec * 1_000_000_000 + int.from_bytes(data[8:12], "little")
+
+
+# ---------------------------------------------------------------- quaternion (REP 103)
+
+def quaternion_from_roll_pitch(roll, pitch):
+    """(x, y, z, w) of roll about x then pitch about y (REP 103 angles, yaw 0)."""
+    cr, sr = math.cos(0.5 * roll), math.sin(0.5 * roll)
+    cp, sp = math.cos(0.5 * pitch), math.sin(0.5 * pitch)
+    return sr * cp, cr * sp, -sr * sp, cr * cp
+
+
+def roll_pitch_from_quaternion(x, y, z, w):
+    """(roll, pitch) [rad] of a quaternion without yaw (REP 103 angles)."""
+    roll = math.atan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y))
+    s = max(-1.0, min(1.0, 2.0 * (w * y - z * x)))
+    return roll, math.asin(s)
+
+
+# ---------------------------------------------------------------- messages <-> core arrays
+
+_NAN3 = (math.nan, math.nan)
+
+
+class Messages:
+    """Message builders (reusing one object per topic, mutated and published each tick) and
+    readers. All take or give the core's arrays and signs."""
+
+    def __init__(self, dt_ns):
+        from geometry_msgs.msg import AccelStamped
+        from nav_msgs.msg import Odometry
+        from rosgraph_msgs.msg import Clock
+        from sensor_msgs.msg import JointState
+        self.dt_ns = dt_ns
+        self.JointState, self.Odometry, self.AccelStamped, self.Clock = JointState, Odometry, AccelStamped, Clock
+
+    # --- plant outputs y (N_OUT,) at tick k
+    def odometry(self, y, k, msg=None):
+        """nav_msgs/Odometry: heave, roll, pitch (REP 103: -phi) and their rates."""
+        msg = msg or self.Odometry()
+        tick_stamp(msg.header.stamp, k, self.dt_ns)
+        msg.header.frame_id, msg.child_frame_id = ODOM_FRAME, BASE_FRAME
+        pose = msg.pose.pose
+        pose.position.z = float(y[m.Y_HEAVE])
+        q = quaternion_from_roll_pitch(float(y[m.Y_ROLL]), -float(y[m.Y_PITCH]))
+        pose.orientation.x, pose.orientation.y, pose.orientation.z, pose.orientation.w = q
+        tw = msg.twist.twist
+        tw.linear.z = float(y[m.Y_HEAVE_RATE])
+        tw.angular.x = float(y[m.Y_ROLL_RATE])
+        tw.angular.y = -float(y[m.Y_PITCH_RATE])
+        return msg
+
+    def accel(self, y, k, msg=None):
+        """geometry_msgs/AccelStamped: z_s'' (gravity balanced), theta'', -phi''."""
+        msg = msg or self.AccelStamped()
+        tick_stamp(msg.header.stamp, k, self.dt_ns)
+        msg.header.frame_id = BASE_FRAME
+        msg.accel.linear.z = float(y[m.Y_HEAVE_ACC])
+        msg.accel.angular.x = float(y[m.Y_ROLL_ACC])
+        msg.accel.angular.y = -float(y[m.Y_PITCH_ACC])
+        return msg
+
+    def strut_state(self, y, i, k, msg=None):
+        """Corner i: position [s_c m, p_c Pa, p_a Pa], velocity [s_c' m/s, nan, nan],
+        effort [F_s N, nan, nan]."""
+        msg = msg or self.JointState(name=list(STRUT_JOINTS))
+        tick_stamp(msg.header.stamp, k, self.dt_ns)
+        msg.position = [float(y[m.Y_STROKE + i]), float(y[m.Y_CYL_P + i]), float(y[m.Y_ACC_P + i])]
+        msg.velocity = [float(y[m.Y_STROKE_RATE + i]), *_NAN3]
+        msg.effort = [float(y[m.Y_STRUT_FORCE + i]), *_NAN3]
+        return msg
+
+    def plant_corners(self, y, k, msg=None):
+        """name [fr, fl, rl, rr]; position z_us [m], velocity applied flow u [m^3/s], effort F_t [N]."""
+        msg = msg or self.JointState(name=list(CORNERS))
+        tick_stamp(msg.header.stamp, k, self.dt_ns)
+        msg.position = y[m.Y_WHEEL_Z:m.Y_WHEEL_Z + 4].tolist()
+        msg.velocity = y[m.Y_VALVE_FLOW:m.Y_VALVE_FLOW + 4].tolist()
+        msg.effort = y[m.Y_TYRE_FORCE:m.Y_TYRE_FORCE + 4].tolist()
+        return msg
+
+    def clock(self, k, msg=None):
+        msg = msg or self.Clock()
+        tick_stamp(msg.clock, k, self.dt_ns)
+        return msg
+
+    def road(self, heights, k, msg=None):
+        """name [fr, fl, rl, rr], position z_r [m] of sample k."""
+        msg = msg or self.JointState(name=list(CORNERS))
+        tick_stamp(msg.header.stamp, k, self.dt_ns)
+        msg.position = [float(h) for h in heights]
+        return msg
+
+    def requested_force(self, force, rate, k, msg=None):
+        """name [strut]; effort [F_r N]; velocity [F_r' N/s]."""
+        msg = msg or self.JointState(name=["strut"])
+        tick_stamp(msg.header.stamp, k, self.dt_ns)
+        msg.effort = [float(force)]
+        msg.velocity = [float(rate)]
+        return msg
+
+    def valve_command(self, flow, k, msg=None):
+        """name [valve]; velocity [commanded flow u m^3/s]."""
+        msg = msg or self.JointState(name=["valve"])
+        tick_stamp(msg.header.stamp, k, self.dt_ns)
+        msg.velocity = [float(flow)]
+        return msg
+
+    # --- readers
+    def tick(self, msg):
+        return stamp_tick(msg.header.stamp, self.dt_ns)
+
+
+def body_measurement(odom, accel):
+    """BodyMeasurement (B = 1, core signs) of an Odometry and an AccelStamped."""
+    from suspension_controller.signals import BodyMeasurement
+    o = odom.pose.pose.orientation
+    roll, pitch_rep = roll_pitch_from_quaternion(o.x, o.y, o.z, o.w)
+    tw = odom.twist.twist
+    a = accel.accel
+    values = (odom.pose.pose.position.z, roll, -pitch_rep, tw.linear.z, tw.angular.x, -tw.angular.y,
+              a.linear.z, a.angular.x, -a.angular.y)
+    return BodyMeasurement(*(np.array([v], dtype=float) for v in values))
+
+
+def strut_measurement(msg, corner_index):
+    """StrutMeasurement (B = 1, C = 1) of a strut_state JointState."""
+    from suspension_controller.signals import StrutMeasurement
+    p, v, e = msg.position, msg.velocity, msg.effort
+    return StrutMeasurement(np.array([[p[0]]]), np.array([[v[0]]]), np.array([[p[1]]]), np.array([[p[2]]]),
+                            np.array([[e[0]]]), (corner_index,))
+
+
+def requested(msg):
+    """(F_r (1, 1) [N], F_r' (1, 1) [N/s]) of a requested_force JointState."""
+    return np.array([[msg.effort[0]]]), np.array([[msg.velocity[0]]])
+
+
+def valve_flow(msg):
+    """Commanded flow u [m^3/s] of a valve_command JointState."""
+    return float(msg.velocity[0])
+
+
+def accel_core(msg):
+    """(z_s'', theta'', phi'') in core signs of an AccelStamped."""
+    a = msg.accel
+    return a.linear.z, a.angular.x, -a.angular.y
+
+
+__all__ = ["CORNERS", "N_CORNERS", "Messages", "Topic", "topics", "node_keys", "table_markdown"]
