@@ -1,7 +1,7 @@
 """ROS 2 node `metrics`: the recorder and the live comfort metrics.
 
 Recording: every topic of the graph is subscribed with raw=True and written as received (CDR
-bytes, receive time as log time, send time as publish time) into `out` (run.mcap) with
+bytes, the time the recorder took it as log and publish time) into `out` (run.mcap) with
 `BagWriter`; metadata: the full parameter set, seed, command line, project version. The open
 chunk is flushed on a steady-clock timer (`flush_period`, <= 0.5 s), and the bag is closed in
 `finally`, so SIGINT and SIGTERM leave a complete file.
@@ -89,6 +89,7 @@ def _node_class():
             self.closed = False
             self.acked_sent = -1
             self.table = T.topics(graph)
+            self.ack_every = self.param("ack_every")
             self.last_tick = {t.name: -1 for t in self.table if t.per_tick and t.publisher in (
                 "/plant", f"{T.PASSIVE_NS}/plant", "/road_generator")}
             for t in self.table:
@@ -115,15 +116,19 @@ def _node_class():
             write, acked, acc = self.bag.write, topic in self.last_tick, self.acc.get(topic)
             diag = topic == T.DIAGNOSTICS
 
-            def callback(data, info):
+            now = time.time_ns
+
+            def callback(data):
+                # rclpy's EventsExecutor cannot pass MessageInfo to raw callbacks: log time = publish
+                # time = the time the recorder took the message
                 if self.closed:
                     return
-                write(topic, data, info["received_timestamp"], info["source_timestamp"])
+                write(topic, data, now())
                 if acked:
                     k = (T.raw_stamp_ns(data) + self.dt_ns // 2) // self.dt_ns
                     if k > self.last_tick[topic]:
                         self.last_tick[topic] = k
-                        if k >= self.acked_sent + self.param("ack_every"):
+                        if k >= self.acked_sent + self.ack_every and self.ack_tick() >= self.acked_sent + self.ack_every:
                             self.send_ack()
                     if acc is not None and 0 <= k <= self.n:
                         acc[k] = T.accel_core(self._deser(data, self._types[3]))
@@ -170,7 +175,8 @@ def _node_class():
         def live_metrics(self):
             a, p = self.acc["/body/accel"], self.acc[T.absolute(T.PASSIVE_NS, T.BODY_ACCEL)]
             last = min(self.acc_last.values())
-            start = max(1, int(math.ceil(self.warmup / self.dt - 1e-9)))
+            # tick k is trace sample k - 1; compute_metrics keeps samples i >= ceil(warmup / dt)
+            start = int(math.ceil(self.warmup / self.dt - 1e-9)) + 1
             if last < start:
                 return math.nan, math.nan, last
             sa, sp = a[start:last + 1], p[start:last + 1]

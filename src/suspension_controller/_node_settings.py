@@ -14,9 +14,13 @@ from .settings import MODEL_PREFIX, controller_model
 
 def setting_params(spec, section, config):
     """LocalParams for the settings of `spec` in `section`, defaults from the config."""
+    from suspension_sil import schema
     given = config.nodes.get(section, {})
+    declared = schema.params(section)  # declared from the schema already
     out = []
     for s in spec.settings_table(section):
+        if s.key in declared:
+            continue
         value = given.get(s.key, s.default)
         if s.choices is None:
             value = float(value)
@@ -29,13 +33,44 @@ def setting_params(spec, section, config):
     return out
 
 
-def build_law(node, section, make):
-    """(spec, model, settings) for a node: the controller named by its `controller` parameter,
-    its own model and the settings as the node's parameters hold them."""
+def build_law(node, section, make, changes=None):
+    """(spec, law) for a node: the controller named by its `controller` parameter, its own model
+    and the settings as the node's parameters hold them (with `changes` {key: value} applied).
+    Raises ValueError from the law for settings it refuses."""
     spec = registry.get(node.param("controller"))
     given = dict(node.config.nodes.get(section, {}))
     model = controller_model(node.config.shared, given)
     settings = {k: v for k, v in given.items() if not k.startswith(MODEL_PREFIX)}
     for s in spec.settings_table(section):
         settings[s.key] = node.param(s.key)
+    settings.update(changes or {})
     return spec, make(spec, model, settings)
+
+
+class LawSwap:
+    """Run-time change of a controller setting: checked by building the law with it (refused with
+    the law's reason), applied by building a new law that resets itself from its first measurement
+    (the registry's bumpless take-over)."""
+
+    def __init__(self, node, section, make):
+        self.node, self.section, self.make = node, section, make
+        self.pending = None
+        keys = {s.key for s in registry.get(node.param("controller")).settings_table(section)}
+        self.keys = keys
+
+    def check(self, changes):
+        mine = {k: v for k, v in changes.items() if k in self.keys}
+        if not mine:
+            return None
+        try:
+            _, law = build_law(self.node, self.section, self.make, mine)
+        except (ValueError, KeyError) as exc:
+            return f"{', '.join(mine)}: refused by the law: {exc}"
+        self.pending = law
+        return None
+
+    def take(self, law):
+        """The law to use for the next tick."""
+        if self.pending is not None:
+            law, self.pending = self.pending, None
+        return law

@@ -7,7 +7,7 @@ from suspension_sil import topics as T
 from suspension_sil.rosnode import GraphNode, LocalParam, main_for
 
 from . import registry
-from ._node_settings import build_law, setting_params
+from ._node_settings import LawSwap, build_law, setting_params
 from .settings import BODY_SECTION
 
 
@@ -39,8 +39,9 @@ def _node_class():
             rate = self.config.shared["control_rate_hz"]
             self.n = int(round(self.param("duration") * rate))
             self.msgs = T.Messages(T.period_ns(rate))
-            self.spec, self.law = build_law(self, BODY_SECTION,
-                                            lambda spec, model, s: spec.make_body_law(model, s, 1.0 / rate))
+            make = lambda spec, model, s: spec.make_body_law(model, s, 1.0 / rate)  # noqa: E731
+            self.spec, self.law = build_law(self, BODY_SECTION, make)
+            self.swap = LawSwap(self, BODY_SECTION, make)
             graph = self.param("graph")
             qos = T.tick_qos()
             self.pubs = []
@@ -53,6 +54,9 @@ def _node_class():
             self.ready = False
             self._gate = self.create_timer(0.01, self.check_ready, clock=self.steady)
             self._out = [JointState(name=["strut"]) for _ in T.CORNERS]
+
+        def check_parameter_change(self, changes):
+            return self.swap.check(changes)
 
         def check_ready(self):
             if self.matched([(p, n) for p, n, _ in self.pubs]):
@@ -73,6 +77,7 @@ def _node_class():
                 if odom is None or accel is None:
                     continue
                 del self.pending[k]
+                self.law = self.swap.take(self.law)
                 force, rate = self.law.step(T.body_measurement(odom, accel))
                 for i, (pub, _, name) in enumerate(self.pubs):
                     pub.publish(self.msgs.requested_force(force[0, i], rate[0, i], k, self._out[i]))

@@ -9,7 +9,7 @@ from suspension_sil import topics as T
 from suspension_sil.rosnode import GraphNode, LocalParam, main_for
 
 from . import registry
-from ._node_settings import build_law, setting_params
+from ._node_settings import LawSwap, build_law, setting_params
 from .settings import STRUT_SECTION
 
 
@@ -40,9 +40,9 @@ def _node_class():
             self.msgs = T.Messages(T.period_ns(rate))
             self.corner = self.param("corner")
             self.index = CORNERS.index(self.corner)
-            self.spec, self.law = build_law(
-                self, STRUT_SECTION,
-                lambda spec, model, s: spec.make_strut_law(model, s, 1.0 / rate, (self.index,)))
+            make = lambda spec, model, s: spec.make_strut_law(model, s, 1.0 / rate, (self.index,))  # noqa: E731
+            self.spec, self.law = build_law(self, STRUT_SECTION, make)
+            self.swap = LawSwap(self, STRUT_SECTION, make)
             self.has_request = self.spec.body_law is not None
             qos = T.tick_qos()
             self.topic = T.corner_topic(self.corner, T.VALVE_COMMAND)
@@ -57,6 +57,9 @@ def _node_class():
             self.ready = False
             self._gate = self.create_timer(0.01, self.check_ready, clock=self.steady)
             self._out = JointState(name=["valve"])
+
+        def check_parameter_change(self, changes):
+            return self.swap.check(changes)
 
         def check_ready(self):
             if self.matched([(self.pub, self.wanted)]):
@@ -79,6 +82,7 @@ def _node_class():
                 del self.pending[k]
                 strut = T.strut_measurement(state, self.index)
                 force, rate = T.requested(request) if self.has_request else (None, None)
+                self.law = self.swap.take(self.law)
                 u = self.law.step(strut, force, rate)
                 self.pub.publish(self.msgs.valve_command(u[0, 0], k, self._out))
                 self.count(self.topic)

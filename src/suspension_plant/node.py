@@ -58,6 +58,8 @@ def _node_class():
                            "closed (u = 0) and it is no longer waited for [-]", low=1, high=1000000, read_only=False),
                 LocalParam("recorder_lag", 20, "lockstep: ticks the recorder may lag behind (0: do not wait) [-]",
                            low=0, high=400),
+                LocalParam("startup_timeout", 30.0, "lockstep: wall time tick 0 waits for the first command of "
+                           "every corner (nodes start, discover and load their code) [s]", low=1e-3, high=600.0),
                 LocalParam("input_timeout", 10.0, "wall time without road sample or recorder progress after "
                            "which the run fails [s]", low=0.1, high=3600.0, read_only=False),
                 LocalParam("graph", T.node_keys(), "fully qualified names of the graph's nodes"),
@@ -169,7 +171,8 @@ def _node_class():
                     self._check_input("road sample 0 (is road_generator running?)")
                 return
             now = time.monotonic()
-            if not self.is_passive and now - self.wait_since > self.param("command_timeout"):
+            timeout = self.param("startup_timeout" if self.k == 0 else "command_timeout")
+            if not self.is_passive and now - self.wait_since > timeout:
                 self.timed_out = True
             waiting_on = self.waiting_on()
             if waiting_on and waiting_on != "commands":
@@ -229,7 +232,7 @@ def _node_class():
             self.static_force = f0
             self.plant = Plant(P.pack(self.config.shared), x0, f0, self.road[0][None], self.dt,
                                self.config.nodes["plant"]["substeps"])
-            self.wall_start = time.monotonic()
+            self.wall_start = self.wait_since = time.monotonic()
             self.publish_outputs()
 
         def _commands(self):

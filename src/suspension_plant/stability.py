@@ -222,7 +222,7 @@ def _rel(a, b):
 def _verdict(ours, paper, tol):
     """'matches' within relative `tol`, else by how much ours is off the paper's value."""
     err = _rel(ours, paper)
-    return f"matches ({err:.1e} rel.)" if err <= tol else f"does NOT match (off by {100.0 * err:.2f} %)"
+    return f"matches ({err:.1e} rel.)" if err <= tol else f"does NOT match (off by {100.0 * err:.3g} %)"
 
 
 def _complex(v):

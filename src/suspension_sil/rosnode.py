@@ -15,9 +15,10 @@ import json
 import math
 import sys
 import time
+import warnings
 
 from suspension_sil import schema
-from suspension_sil.config import ConfigError, load_config
+from suspension_sil.config import ConfigError, ConfigWarning, load_config
 from suspension_sil.topics import DIAGNOSTICS, status_qos
 
 
@@ -113,6 +114,8 @@ def make_graph_node(base):
             from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
             self._diag_types = (DiagnosticArray, DiagnosticStatus, KeyValue)
             self._diag_pub = self.create_publisher(DiagnosticArray, DIAGNOSTICS, status_qos())
+            graph = self.get_parameter("graph").value if self.has_parameter("graph") else []
+            self._diag_wanted = 1 if "/metrics" in graph else 0
             self._diag_timer = self.create_timer(1.0, self.publish_diagnostics, clock=self.steady)
             self.add_on_set_parameters_callback(self._on_set)
 
@@ -125,14 +128,19 @@ def make_graph_node(base):
             preset = self.get_parameter("preset").value
             files = params_files(args)
             try:
-                config = load_config(preset, files)
+                with warnings.catch_warnings():  # the launcher shows them once, not every node
+                    warnings.simplefilter("ignore", ConfigWarning)
+                    config = load_config(preset, files)
             except ConfigError as exc:
                 raise SystemExit(f"{self.get_fully_qualified_name()}: configuration error: {exc}") from None
             sections = [schema.SHARED] + ([self.SECTION] if self.SECTION in schema.NODE_SECTIONS else [])
             overrides = getattr(self, "_parameter_overrides", {})
             for section in sections:
+                values = config.section(section)
                 for key, p in schema.params(section).items():
-                    value = config.section(section)[key]
+                    if key not in values:  # an optional key the files do not set (model.* overrides)
+                        continue
+                    value = values[key]
                     self._fix_override_type(overrides, key, value, Parameter)
                     ro = p.read_only
                     d = _descriptor(f"{p.description} [{p.unit or '-'}]", _ptype(value), ro,
@@ -159,7 +167,9 @@ def make_graph_node(base):
                     sets.append(f"{schema.qualified(section, name)}={_yaml(value)}")
             if sets:
                 try:
-                    config = load_config(preset, files, sets)
+                    with warnings.catch_warnings():
+                        warnings.simplefilter("ignore", ConfigWarning)
+                        config = load_config(preset, files, sets)
                 except ConfigError as exc:
                     raise SystemExit(f"{self.get_fully_qualified_name()}: configuration error: {exc}") from None
             return config
@@ -209,7 +219,14 @@ def make_graph_node(base):
                         s.check(p.value)
                 except ValueError as exc:
                     return self._SetParametersResult(successful=False, reason=f"{p.name}: {exc}")
+            reason = self.check_parameter_change({p.name: p.value for p in parameters})
+            if reason:
+                return self._SetParametersResult(successful=False, reason=reason)
             return self._SetParametersResult(successful=True)
+
+        def check_parameter_change(self, changes):
+            """Reason to refuse a set of valid values taken together (None: accept)."""
+            return None
 
         # ---------------------------------------------------------------- publishing and status
         def count(self, topic, n=1):
@@ -223,6 +240,8 @@ def make_graph_node(base):
 
         def publish_diagnostics(self, final=False):
             DiagnosticArray, DiagnosticStatus, KeyValue = self._diag_types
+            if self._diag_pub.get_subscription_count() < self._diag_wanted:
+                return  # the recorder has not discovered us yet: a status now would be lost, and counted
             level, message, values = self.status()
             if getattr(self, "_fatal", None):
                 level, message = 2, self._fatal

@@ -27,6 +27,8 @@ def add_parser(sub):
 
 
 def main(args):
+    import warnings
+    warnings.filterwarnings("ignore", category=DeprecationWarning)
     from ..launch import LaunchError, default_domain_id, graph_plan, launch
     from ..report import ReportError, build_report, report_figure
     from .simulate import summary

@@ -2,11 +2,12 @@
 
 from ..cli import print_json
 from ..config import load_config
+from ..scenario import add_config_arguments
 
 
 def add_parser(sub):
     p = sub.add_parser("stability", help="eigenvalues of the decomposed lower-level model (paper section 4)")
-    p.add_argument("--preset", default="paper", help="parameter preset (default %(default)s)")
+    add_config_arguments(p)
     p.add_argument("--corner", type=int, default=3, choices=(1, 2, 3, 4), help="Table 1 corner (default 3)")
     p.add_argument("--json", action="store_true", help="print the JSON report")
     p.set_defaults(func=main)
@@ -15,7 +16,7 @@ def add_parser(sub):
 def main(args):
     from suspension_plant import parameters
     from suspension_plant.stability import stability_report
-    config = load_config(args.preset)
+    config = load_config(args.preset, args.params_file, args.sets)
     gain = config.nodes["strut_controller"]["barrier_gain"]
     report = stability_report(parameters.pack(config.shared), gain, corner=args.corner - 1)
     if args.json:
