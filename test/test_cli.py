@@ -57,3 +57,16 @@ def test_bad_configuration_is_refused_naming_the_key_or_file(tmp_path, args, mes
     out = cli("simulate", "--duration", "0.1", *args, cwd=tmp_path)
     assert out.returncode == 2
     assert message in out.stderr
+
+
+def test_a_run_that_reaches_an_impossible_state_stops_and_keeps_what_ran(tmp_path):
+    """A controller whose model over-estimates the piston area by 20 % drives the paper car into
+    cavitation: the command exits non-zero naming corner, variable and time, and leaves the
+    figure of the run so far and the reason."""
+    out = cli("simulate", "--duration", "1", "--set", "strut_controller.model.strut.piston_area=1.5e-3",
+              "--out", "o", cwd=tmp_path)
+    assert out.returncode == 3
+    assert "cylinder pressure p_c <= 0 (cavitation) at t = " in out.stderr
+    kept = json.loads((tmp_path / "o" / "result.json").read_text())
+    assert "corner" in kept["fault"] and kept["controller"] == "sliding"
+    assert (tmp_path / "o" / "simulate.png").stat().st_size > 10_000

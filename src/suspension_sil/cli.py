@@ -6,7 +6,10 @@ import sys
 import warnings
 from pathlib import Path
 
+from suspension_plant.plant import PlantFault
+
 from .config import ConfigError
+from .simulate import NoEquilibrium
 
 COMMANDS = ("simulate", "sweep", "stability", "run", "bag")
 
@@ -25,6 +28,9 @@ def main(argv=None):
     except ConfigError as exc:
         print(f"suspension-sil {args.command}: configuration error: {exc}", file=sys.stderr)
         return 2
+    except (PlantFault, NoEquilibrium) as exc:
+        print(f"suspension-sil {args.command}: the run stopped: {exc}", file=sys.stderr)
+        return 3
 
 
 def _show_warning(message, category, filename, lineno, file=None, line=None):

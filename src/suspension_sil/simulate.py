@@ -18,7 +18,7 @@ from suspension_controller.settings import BODY_SECTION, STRUT_SECTION, controll
 from suspension_controller.signals import BodyMeasurement, StrutMeasurement
 from suspension_plant import equilibrium, model as m, parameters as P
 from suspension_plant.geometry import cylinder_kinematics, design_length, mount_height
-from suspension_plant.plant import Plant
+from suspension_plant.plant import Plant, PlantFault
 
 #: output columns a run keeps per tick: (name, first column, width)
 RECORDED = (
@@ -164,8 +164,9 @@ def run(config, controller, roads, start=None, progress=None):
     """Closed-loop run of `controller` on roads (B, n+1, 4) [m]; returns a RunResult.
 
     `start` (states (B, N_STATE), static forces (B, 4)) defaults to each scenario's closed-loop
-    equilibrium on its road's first sample. The plant
-    raises PlantFault (naming scenario, corner, variable and time) on an impossible state.
+    equilibrium on its road's first sample. On an impossible state the plant's PlantFault
+    (naming scenario, corner, variable and time) is raised with the run so far attached as
+    `partial` (a RunResult of the ticks before the fault), so nothing is lost.
     `progress(k)`, if given, is called every 100 ticks.
     """
     roads = np.asarray(roads, dtype=float)
@@ -180,7 +181,12 @@ def run(config, controller, roads, start=None, progress=None):
     traces = {name: np.empty((batch, n) if width == 1 else (batch, n, width)) for name, _, width in RECORDED}
     y = plant.outputs  # every law resets itself from its first measurements
     for k in range(n):
-        y = plant.step(laws.step(y), roads[:, k + 1])
+        try:
+            y = plant.step(laws.step(y), roads[:, k + 1])
+        except PlantFault as fault:
+            fault.partial = RunResult(controller, dt, {name: v[:, :k] for name, v in traces.items()},
+                                      plant.counters.copy(), x0, f0)
+            raise
         for name, col, width in RECORDED:
             traces[name][:, k] = y[:, col] if width == 1 else y[:, col:col + width]
         if progress is not None and k % 100 == 0:

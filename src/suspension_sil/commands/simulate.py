@@ -5,6 +5,8 @@ import json
 from ..cli import out_dir, print_json
 from ..plots import run_figure
 from ..scenario import add_scenario_arguments, scenario_config, scenario_road
+from suspension_plant.plant import PlantFault
+
 from ..simulate import evaluate, run
 
 
@@ -20,15 +22,20 @@ def add_parser(sub):
 def main(args):
     config = scenario_config(args)
     road = scenario_road(config, args.duration)[None]
-    active = run(config, args.controller, road)
-    passive = run(config, "passive", road, start=active.start)
-    result = evaluate(config, active, passive)
-    result = {"controller": args.controller, "preset": args.preset, "road": args.road, "power": args.power,
-              "seed": args.seed, "duration_s": args.duration, **result}
     out = out_dir(args.out)
-    run_figure(active, passive, out / "simulate.png",
-               f"{args.controller} vs passive: {args.preset} preset, {args.road} road, P = {args.power:g}, "
-               f"seed {args.seed}")
+    title = (f"{args.controller} vs passive: {args.preset} preset, {args.road} road, P = {args.power:g}, "
+             f"seed {args.seed}")
+    scenario = {"controller": args.controller, "preset": args.preset, "road": args.road, "power": args.power,
+                "seed": args.seed, "duration_s": args.duration}
+    try:
+        active = run(config, args.controller, road)
+        passive = run(config, "passive", road, start=active.start)
+    except PlantFault as fault:
+        # keep what ran: the traces up to the fault, plotted, and the reason
+        _keep_partial(fault, config, road, out, title, scenario)
+        raise
+    result = {**scenario, **evaluate(config, active, passive)}
+    run_figure(active, passive, out / "simulate.png", title)
     (out / "result.json").write_text(json.dumps(result, indent=2) + "\n")
     if args.json:
         print_json(result)
@@ -52,3 +59,13 @@ def summary(result):
              + "   bump stop [s] " + " ".join(f"{v:.3f}" for v in m["bump_stop_time_s"])
              + "   saturated ticks " + " ".join(str(v) for v in m["valve_saturated_ticks"])]
     return "\n".join(lines)
+
+
+def _keep_partial(fault, config, road, out, title, scenario):
+    partial = fault.partial
+    ticks = partial.traces["heave_acc"].shape[1]
+    if ticks > 1:
+        reference = partial if partial.controller == "passive" else run(config, "passive", road[:, :ticks + 1],
+                                                                          start=partial.start)
+        run_figure(partial, reference, out / "simulate.png", f"{title} (stopped at t = {ticks * partial.dt:.3f} s)")
+    (out / "result.json").write_text(json.dumps({**scenario, "fault": str(fault)}, indent=2) + "\n")
