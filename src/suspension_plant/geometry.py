@@ -12,12 +12,6 @@ def mount_height(heave, roll, pitch, x, y):
 
 
 @njit(cache=True)
-def mount_velocity(heave_rate, roll, roll_rate, pitch, pitch_rate, x, y):
-    """Time derivative of `mount_height` [m/s]."""
-    return heave_rate + x * math.cos(pitch) * pitch_rate + y * math.cos(roll) * roll_rate
-
-
-@njit(cache=True)
 def design_length(l1, l2):
     """Cylinder length at Δz = 0 [m]: sqrt(l1^2 + l2^2) (eq. 7)."""
     return math.sqrt(l1 * l1 + l2 * l2)

@@ -153,7 +153,8 @@ def launch(plan, out_dir, domain_id, composed=False, timeout=None, echo=None):
                     if rc is None or name in dead:
                         continue
                     if name == recorder and rc == 0:
-                        return {"nodes": [s.fqn for s in plan], "dead": dead, "wall_time_s": time.monotonic() - t0}
+                        return {"nodes": [s.fqn for s in plan], "dead": dead, "wall_time_s": time.monotonic() - t0,
+                                "pids": [p.pid for p, _ in procs.values()]}
                     dead[name] = rc
                     if composed or name in CRITICAL:
                         raise LaunchError(f"node {name} exited with code {rc} before the run completed; "

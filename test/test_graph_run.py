@@ -1,0 +1,148 @@
+"""The ROS 2 graph against the batch simulator: a 1 s lockstep run, multi-process and composed.
+
+Each graph runs in a ROS domain of its own with localhost discovery, and every process it
+started is gone when the launcher returns.
+"""
+
+import math
+import os
+import subprocess
+import sys
+import warnings
+
+import numpy as np
+import pytest
+
+pytest.importorskip("rclpy")
+
+from suspension_sil import topics as T  # noqa: E402
+from suspension_sil.config import ConfigWarning, load_config  # noqa: E402
+from suspension_sil.launch import graph_env, graph_plan, launch  # noqa: E402
+from suspension_sil.report import build_report  # noqa: E402
+from suspension_sil.scenario import scenario_road  # noqa: E402
+from suspension_sil.simulate import evaluate, run  # noqa: E402
+
+DURATION = 1.0
+CONTROLLER = "sliding"
+
+
+def _domain(offset):
+    return 1 + (os.getpid() * 3 + offset) % 101
+
+
+def _config():
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", ConfigWarning)
+        return load_config("paper", sets=["road_generator.kind=paper", "road_generator.power=0.01",
+                                          "road_generator.seed=1"])
+
+
+def _graph_run(tmp_path_factory, composed, offset):
+    out = tmp_path_factory.mktemp("composed" if composed else "multi")
+    config = _config()
+    (out / "params.yaml").write_text(config.to_ros_yaml())
+    plan = graph_plan(CONTROLLER, DURATION, out / "params.yaml", out / "run.mcap")
+    launched = launch(plan, str(out), _domain(offset), composed=composed, timeout=120)
+    report = build_report(out / "run.mcap", config, CONTROLLER, "lockstep", launched["nodes"], DURATION)
+    return {"out": out, "config": config, "launched": launched, "report": report}
+
+
+@pytest.fixture(scope="module")
+def multi(tmp_path_factory):
+    return _graph_run(tmp_path_factory, False, 0)
+
+
+@pytest.fixture(scope="module")
+def composed(tmp_path_factory):
+    return _graph_run(tmp_path_factory, True, 1)
+
+
+@pytest.fixture(scope="module")
+def batch():
+    config = _config()
+    road = scenario_road(config, DURATION)[None]
+    active = run(config, CONTROLLER, road)
+    passive = run(config, "passive", road, start=active.start)
+    return active, evaluate(config, active, passive)
+
+
+def _alive(pid):
+    try:
+        with open(f"/proc/{pid}/stat") as f:
+            return f.read().split()[2] != "Z"
+    except FileNotFoundError:
+        return False
+
+
+def test_every_process_is_gone(multi, composed):
+    for run_ in (multi, composed):
+        assert run_["launched"]["pids"]
+        assert not [pid for pid in run_["launched"]["pids"] if _alive(pid)]
+        assert not run_["launched"]["dead"]
+
+
+def _close(a, b, rel=1e-9):
+    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    return np.allclose(a, b, rtol=rel, atol=rel * max(1e-300, float(np.max(np.abs(b)))))
+
+
+def test_lockstep_equals_batch(multi, batch):
+    active, expected = batch
+    got = multi["report"]
+    assert math.isclose(got["Jc"], expected["Jc"], rel_tol=1e-9)
+    assert math.isclose(got["Ja"], expected["Ja"], rel_tol=1e-9)
+    assert set(got["metrics"]) == set(expected["metrics"])
+    for key, value in expected["metrics"].items():
+        assert _close(got["metrics"][key], value), key
+    assert _close(got["traces"]["heave_acc"][1:], active.traces["heave_acc"][0])
+    assert _close(got["traces"]["roll_acc"][1:], active.traces["roll_acc"][0])
+    assert _close(got["traces"]["pitch_acc"][1:], active.traces["pitch_acc"][0])
+    assert got["faults"] == []
+
+
+def test_bag_deserialises_into_declared_types(multi):
+    from mcap.reader import make_reader
+    from rclpy.serialization import deserialize_message
+    declared = {t.name: t.type for t in T.topics(multi["launched"]["nodes"])}
+    counts = {}
+    with open(multi["out"] / "run.mcap", "rb") as f:
+        reader = make_reader(f)
+        assert reader.get_header().profile == "ros2"
+        for schema, channel, message in reader.iter_messages():
+            assert schema.name == declared[channel.topic].replace("/msg/", "/msg/")
+            cls = T.message_class(schema.name)
+            assert isinstance(deserialize_message(message.data, cls), cls)
+            counts[channel.topic] = counts.get(channel.topic, 0) + 1
+    assert set(counts) == set(declared)
+    metadata = {}
+    with open(multi["out"] / "run.mcap", "rb") as f:
+        for record in make_reader(f).iter_metadata():
+            metadata.setdefault(record.name, {}).update(record.metadata)
+    own = metadata["suspension_sil"]
+    assert own["seed"] == "1" and own["version"] and "ros__parameters" in own["parameters"]
+
+
+def test_nothing_dropped(multi, composed):
+    n = int(round(DURATION * multi["config"].shared["control_rate_hz"]))
+    for run_ in (multi, composed):
+        topics = run_["report"]["topics"]
+        for name, entry in topics.items():
+            assert entry["expected"] == entry["recorded"], (name, entry)
+        for t in T.topics(run_["launched"]["nodes"]):
+            if t.per_tick:
+                assert topics[t.name]["recorded"] == n + 1, t.name
+
+
+def test_composed_equals_multi_process(multi, composed):
+    a, b = multi["report"], composed["report"]
+    assert a["Jc"] == b["Jc"] and a["Ja"] == b["Ja"] and a["metrics"] == b["metrics"]
+    for key in ("heave_acc", "roll_acc", "pitch_acc", "stroke", "tyre_force", "valve_flow", "passive_acc"):
+        assert np.array_equal(a["traces"][key], b["traces"][key], equal_nan=True), key
+
+
+def test_bad_parameter_stops_a_node_with_its_reason(tmp_path):
+    env = graph_env(_domain(2))
+    proc = subprocess.run([sys.executable, "-m", "suspension_plant.node", "--ros-args", "-p", "substeps:=0"],
+                          env=env, capture_output=True, text=True, timeout=60)
+    assert proc.returncode != 0
+    assert "substeps" in proc.stderr and ">= 1" in proc.stderr
