@@ -13,12 +13,14 @@ def outputs(batch=3):
 def test_body_from_outputs_is_a_view():
     y = outputs()
     body = BodyMeasurement.from_outputs(y)
-    names = ("heave", "roll", "pitch", "heave_rate", "roll_rate", "pitch_rate", "heave_acc", "roll_acc", "pitch_acc")
-    columns = (m.Y_HEAVE, m.Y_ROLL, m.Y_PITCH, m.Y_HEAVE_RATE, m.Y_ROLL_RATE, m.Y_PITCH_RATE, m.Y_HEAVE_ACC,
-               m.Y_ROLL_ACC, m.Y_PITCH_ACC)
+    names = ("heave", "heave_rate", "roll_rate", "pitch_rate", "heave_acc", "roll_acc", "pitch_acc")
+    columns = (m.Y_HEAVE, m.Y_HEAVE_RATE, m.Y_ROLL_RATE, m.Y_PITCH_RATE, m.Y_HEAVE_ACC, m.Y_ROLL_ACC, m.Y_PITCH_ACC)
     for name, col in zip(names, columns):
         np.testing.assert_array_equal(getattr(body, name), y[:, col])
         assert np.shares_memory(getattr(body, name), y)
+    # attitude comes through the sensor's quaternion: equal to the last bits only
+    np.testing.assert_allclose(body.roll, y[:, m.Y_ROLL], rtol=1e-14, atol=1e-16)
+    np.testing.assert_allclose(body.pitch, y[:, m.Y_PITCH], rtol=1e-14, atol=1e-16)
     snapshot = body.copy()
     y[:, m.Y_HEAVE] += 1.0
     np.testing.assert_array_equal(body.heave, y[:, m.Y_HEAVE])            # follows the plant

@@ -145,4 +145,4 @@ def test_bad_parameter_stops_a_node_with_its_reason(tmp_path):
     proc = subprocess.run([sys.executable, "-m", "suspension_plant.node", "--ros-args", "-p", "substeps:=0"],
                           env=env, capture_output=True, text=True, timeout=60)
     assert proc.returncode != 0
-    assert "substeps" in proc.stderr and ">= 1" in proc.stderr
+    assert "substeps" in proc.stderr and "out of range" in proc.stderr and "Min: 1" in proc.stderr

@@ -14,6 +14,8 @@ from dataclasses import dataclass, fields
 import numpy as np
 
 from suspension_plant import model as m
+
+from .attitude import as_reported
 from suspension_plant.corners import N_CORNERS
 
 ALL_CORNERS = tuple(range(N_CORNERS))
@@ -44,9 +46,11 @@ class BodyMeasurement:
 
     @classmethod
     def from_outputs(cls, y):
-        """Views of the plant outputs y (B, N_OUT) (`suspension_plant.model.Y_*`)."""
+        """From the plant outputs y (B, N_OUT) (`suspension_plant.model.Y_*`): views, but for roll
+        and pitch, which come through the attitude sensor's quaternion as in the ROS graph."""
         y = np.atleast_2d(y)
-        return cls(y[:, m.Y_HEAVE], y[:, m.Y_ROLL], y[:, m.Y_PITCH],
+        roll, pitch = as_reported(y[:, m.Y_ROLL], y[:, m.Y_PITCH])
+        return cls(y[:, m.Y_HEAVE], roll, pitch,
                    y[:, m.Y_HEAVE_RATE], y[:, m.Y_ROLL_RATE], y[:, m.Y_PITCH_RATE],
                    y[:, m.Y_HEAVE_ACC], y[:, m.Y_ROLL_ACC], y[:, m.Y_PITCH_ACC])
 

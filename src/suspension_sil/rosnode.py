@@ -109,6 +109,7 @@ def make_graph_node(base):
             self.finished = False
             self.published = {}
             self._param_specs = {}
+            self._cache = {}
             self.config = self._load_parameters(args if args is not None else sys.argv)
             self._started_wall = time.monotonic()
             from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
@@ -118,6 +119,7 @@ def make_graph_node(base):
             self._diag_wanted = 1 if "/metrics" in graph else 0
             self._diag_timer = self.create_timer(1.0, self.publish_diagnostics, clock=self.steady)
             self.add_on_set_parameters_callback(self._on_set)
+            self.add_post_set_parameters_callback(self._after_set)
 
         # ---------------------------------------------------------------- parameters
         def _load_parameters(self, args):
@@ -200,7 +202,17 @@ def make_graph_node(base):
             self._param_specs[name] = spec
 
         def param(self, name):
-            return self.get_parameter(name).value
+            """A parameter's value (cached: hot paths read it every tick; kept current by a
+            post-set callback)."""
+            try:
+                return self._cache[name]
+            except KeyError:
+                value = self._cache[name] = self.get_parameter(name).value
+                return value
+
+        def _after_set(self, parameters):
+            for p in parameters:
+                self._cache[p.name] = p.value
 
         def _on_set(self, parameters):
             for p in parameters:

@@ -26,6 +26,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from suspension_controller.attitude import quaternion_from_roll_pitch, roll_pitch_from_quaternion
 from suspension_plant import model as m
 from suspension_plant.corners import CORNERS, N_CORNERS
 
@@ -168,7 +169,7 @@ def topics(graph=None):
                        "1 Hz + start + final", "KeyValue strings (JSON)", per_tick=False))
     if rec:
         table.append(Topic(RECORDER_ACK, "std_msgs/msg/Header", "/metrics", ("/plant",),
-                           "every 10 ticks + 50 Hz when changed", "stamp = last tick recorded on every "
+                           "every ack_every (5) ticks + 50 Hz when changed", "stamp = last tick recorded on every "
                            "plant and road topic", per_tick=False))
         table.append(Topic(COMFORT, "diagnostic_msgs/msg/DiagnosticArray", "/metrics", (),
                            "2 Hz", "live Jc, Ja [-] and RMS values", per_tick=False))
@@ -227,22 +228,6 @@ def raw_stamp_ns(data):
     rosgraph_msgs/Clock (both begin with builtin_interfaces/Time), without deserialising."""
     sec = int.from_bytes(data[4:8], "little", signed=True)
     return sec * 1_000_000_000 + int.from_bytes(data[8:12], "little")
-
-
-# ---------------------------------------------------------------- quaternion (REP 103)
-
-def quaternion_from_roll_pitch(roll, pitch):
-    """(x, y, z, w) of roll about x then pitch about y (REP 103 angles, yaw 0)."""
-    cr, sr = math.cos(0.5 * roll), math.sin(0.5 * roll)
-    cp, sp = math.cos(0.5 * pitch), math.sin(0.5 * pitch)
-    return sr * cp, cr * sp, -sr * sp, cr * cp
-
-
-def roll_pitch_from_quaternion(x, y, z, w):
-    """(roll, pitch) [rad] of a quaternion without yaw (REP 103 angles)."""
-    roll = math.atan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y))
-    s = max(-1.0, min(1.0, 2.0 * (w * y - z * x)))
-    return roll, math.asin(s)
 
 
 # ---------------------------------------------------------------- messages <-> core arrays

@@ -74,8 +74,10 @@ def main(args):
     print(f"  {mode}: real-time factor {rtf:.2f}; {sum(v['recorded'] for v in report['topics'].values())} messages "
           f"on {len(report['topics'])} topics, " + ("none dropped" if not bad else f"MISMATCH {bad}"))
     if report["faults"]:
-        print("  faults: " + "; ".join(f"{f['corner']} {f['kind']} {f['start']:.3f}-{f['end']:.3f} s"
-                                       for f in report["faults"]))
+        shown = report["faults"][:6]
+        print(f"  faults ({len(report['faults'])}): " + "; ".join(
+            f"{f['corner']} {f['kind']} {f['start']:.3f}-{f['end']:.3f} s" for f in shown)
+            + ("; ... (all in report.json)" if len(report["faults"]) > len(shown) else ""))
     if mode == "realtime":
         t = report["timing"]
         print(f"  jitter mean {1e6 * t.get('jitter_mean_s', 0):.0f} us, p99 {1e6 * t.get('jitter_p99_s', 0):.0f} us, "
