@@ -74,6 +74,22 @@ def test_allocation_exact():
     np.testing.assert_allclose((y[2] * forces[:, 2] + y[3] * forces[:, 3]) / scale, 0.0, atol=1e-9)
 
 
+def test_allocation_inverse_equals_solve():
+    """The inverse formed once at construction gives the forces of solving the 4x4 system of eq. 2
+    and 23 per demand (as np.linalg.solve would per tick), to 1e-12 of each demand's forces."""
+    model = preset()
+    alloc = Allocation(model)
+    rng = np.random.default_rng(5)
+    u = rng.normal(0.0, 1.0, (200, 3)) * [5000.0, 2000.0, 4000.0] + [17000.0, 0.0, 0.0]
+    solved = np.array([np.linalg.solve(alloc.matrix, [*row, 0.0]) for row in u])
+    forces = alloc.forces(u[:, 0], u[:, 1], u[:, 2])
+    assert forces.shape == (200, 4)
+    assert np.all(np.abs(forces - solved) <= 1e-12 * np.abs(solved).max(axis=1, keepdims=True))
+    single = alloc.forces(*u[0])                                          # scalars give (4,)
+    assert single.shape == (4,)
+    assert np.all(np.abs(single - solved[0]) <= 1e-12 * np.abs(solved[0]).max())
+
+
 def test_static_load_split_of_the_law():
     """At the references with zero rates the law asks for the static load split (weight, no moments)."""
     model = preset()

@@ -50,12 +50,14 @@ def requests(body, outputs):
     return np.array(forces), np.array(rates)
 
 
-def drive(strut, outputs, forces, rates, corners=ALL_CORNERS, edit=None):
-    """Strut commands (ticks, B, C) along the recording; `edit(meas, f, r)` may alter the inputs."""
+def drive(strut, outputs, forces, rates, corners=ALL_CORNERS, edit=None, views=False):
+    """Strut commands (ticks, B, C) along the recording; `edit(meas, f, r)` may alter the inputs;
+    with `views` the measurements are views of the outputs (as in the batch simulator), else copies."""
     cols = list(corners)
     commands = []
     for k, y in enumerate(outputs):
-        meas = StrutMeasurement.from_outputs(y, corners).copy()
+        meas = StrutMeasurement.from_outputs(y, corners)
+        meas = meas if views else meas.copy()
         f = None if forces is None else forces[k][:, cols].copy()
         r = None if rates is None else rates[k][:, cols].copy()
         if edit is not None:
@@ -120,6 +122,27 @@ def test_strut_law_sees_only_its_corners(recorded, spec, body_settings, strut_se
         _, other = make(spec, body_settings, strut_settings, shared)
         edited = drive(other, outputs, forces, rates, edit=edit)
         np.testing.assert_allclose(edited[..., corner], together[..., corner], rtol=1e-12, atol=1e-18)
+
+
+@pytest.mark.parametrize("spec, body_settings, strut_settings", CASES, ids=IDS)
+def test_graph_equals_batch_to_the_bit(recorded, spec, body_settings, strut_settings):
+    """The ROS graph runs one B = 1 body law and one C = 1 strut law per corner on copied
+    messages; the batch simulator one law of each on B scenarios and all four corners, on views
+    of the plant's output array. Every scenario's F_r, F_r' and every corner's command are the
+    same to the bit either way."""
+    shared, outputs = recorded
+    body, four = make(spec, body_settings, strut_settings, shared)
+    forces, rates = requests(body, outputs)
+    together = drive(four, outputs, forces, rates, views=True)
+    for b in range(outputs.shape[1]):
+        body_b, _ = make(spec, body_settings, strut_settings, shared)
+        forces_b, rates_b = requests(body_b, outputs[:, b:b + 1])
+        if body is not None:
+            assert np.array_equal(forces_b[:, 0], forces[:, b]) and np.array_equal(rates_b[:, 0], rates[:, b])
+        for corner in ALL_CORNERS:
+            _, single = make(spec, body_settings, strut_settings, shared, (corner,))
+            alone = drive(single, outputs[:, b:b + 1], forces_b, rates_b, (corner,))
+            assert np.array_equal(alone[:, 0, 0], together[:, b, corner])
 
 
 @pytest.mark.parametrize("spec, body_settings, strut_settings", CASES, ids=IDS)

@@ -161,13 +161,8 @@ def _node_class():
             for st in array.status:
                 if st.name not in self.others:
                     continue
-                values = {}
-                for kv in st.values:
-                    try:
-                        values[kv.key] = json.loads(kv.value)
-                    except ValueError:
-                        values[kv.key] = kv.value
-                self.statuses[st.name] = (st.level[0] if isinstance(st.level, bytes) else st.level, st.message, values)
+                self.statuses[st.name] = T.diagnostic_status(st)
+                values = self.statuses[st.name][2]
                 if st.name == "/plant" and values.get("finished") and self.plant_finished_at is None:
                     self.plant_finished_at = time.monotonic()
 
@@ -198,6 +193,13 @@ def _node_class():
             arr = DiagnosticArray(status=[st])
             T.tick_stamp(arr.header.stamp, max(last, 0), self.dt_ns)
             self._publish_own(self.comfort_pub, T.COMFORT, arr)
+
+        def _after_set(self, parameters):
+            super()._after_set(parameters)
+            if any(p.name == "live_rate_hz" for p in parameters):  # accepted at run time: take effect
+                self.destroy_timer(self._live_timer)
+                self._live_timer = self.create_timer(1.0 / self.param("live_rate_hz"), self.publish_live,
+                                                     clock=self.steady)
 
         # ---------------------------------------------------------------- end of run
         def expected(self):

@@ -12,6 +12,17 @@ from . import registry
 from .settings import MODEL_PREFIX, controller_model
 
 
+def chosen_controller(node, who):
+    """(name, LocalParam) of the controller a node runs: read from its `controller` parameter
+    before the law's settings can be declared, refused with the known names if unknown."""
+    node.declare_parameter("controller", "sliding")
+    name = node.get_parameter("controller").value
+    if name not in registry.names():
+        raise SystemExit(f"{who}: unknown controller {name!r}; known: {', '.join(registry.names())}")
+    node.undeclare_parameter("controller")
+    return name, LocalParam("controller", name, "controller under test", choices=registry.names())
+
+
 def setting_params(spec, section, config):
     """LocalParams for the settings of `spec` in `section`, defaults from the config."""
     from suspension_sil import schema

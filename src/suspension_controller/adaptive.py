@@ -38,9 +38,11 @@ estimated force equals the load cell's at take-over (no jump).
 """
 
 import numpy as np
+from numba import njit
 
+from .actuator_model import as_shape, held_flow, strut_terms
 from .settings import Setting
-from .sliding import SLIDING_SETTINGS, SlidingStrutLaw
+from .sliding import HOLD, SLIDING_SETTINGS, SlidingStrutLaw, measured_strut, sliding_demand
 
 ADAPTIVE_SETTINGS = SLIDING_SETTINGS + (
     Setting("adaptive.gain_time", 0.5, "s", "adaptation time constant T_1 of the actuator gain estimate theta1",
@@ -60,8 +62,71 @@ ADAPTIVE_SETTINGS = SLIDING_SETTINGS + (
 )
 
 
+#: indices of `AdaptiveStrutLaw.estimator`, the estimator's constants as one float vector for the kernels
+(PERIOD, GAIN_TIME, OFFSET_TIME, LEAKAGE, NOMINAL_GAIN, GAIN_MIN, GAIN_MAX, OFFSET_MAX, FORCE_SCALE,
+ N_ESTIMATOR_PARAMS) = range(10)
+
+
+@njit(cache=True)
+def estimator_step(e, ideal, estimate, strut_force, gain, offset):
+    """(theta1, theta2) of one strut one period on, projected, from (gain theta1, offset theta2 [N])
+    with the model's ideal force F^_s [N], the estimated force theta1 F^_s + theta2 [N] and the load
+    cell's F_s [N]; `e` the estimator's constants."""
+    scale = e[FORCE_SCALE]
+    error = (strut_force - estimate) / scale
+    gain_rate = (ideal / scale) * error / e[GAIN_TIME] - e[LEAKAGE] * (gain - e[NOMINAL_GAIN])
+    offset_rate = scale * error / e[OFFSET_TIME] - e[LEAKAGE] * offset
+    h = e[PERIOD]
+    return (min(max(gain + h * gain_rate, e[GAIN_MIN]), e[GAIN_MAX]),
+            min(max(offset + h * offset_rate, -e[OFFSET_MAX]), e[OFFSET_MAX]))
+
+
+@njit(cache=True)
+def _adaptive_kernel(model, precharge, law, e, stroke, stroke_rate, cylinder_pressure, accumulator_pressure,
+                     strut_force, requested_force, requested_force_rate, previous_rate, gain, offset, psi, command):
+    """One tick of the adaptive law at every strut (b, c).
+
+    model (actuator_model.N_PARAMS,), precharge (C,): the controller's strut model; law
+    (sliding.N_PARAMS,): the sliding law's constants; e (N_ESTIMATOR_PARAMS,): the estimator's;
+    the measurement (load cell F_s included), F_r and F_r' (B, C). Writes the macro variable psi
+    [N] and the valve flow command [m^3/s] (B, C); moves the estimates gain theta1 and offset
+    theta2 [N] (B, C) one period on and sets previous_rate (B, C) to the measured stroke rate.
+    """
+    h = e[PERIOD]
+    for b in range(stroke.shape[0]):
+        for c in range(stroke.shape[1]):
+            terms, rate = measured_strut(model, precharge, law, stroke, stroke_rate, cylinder_pressure,
+                                         accumulator_pressure, previous_rate, b, c)
+            ideal, theta1, theta2 = terms[0], gain[b, c], offset[b, c]
+            estimate = theta1 * ideal + theta2
+            gain[b, c], offset[b, c] = estimator_step(e, ideal, estimate, strut_force[b, c], theta1, theta2)
+            gain_rate = (gain[b, c] - theta1) / h          # the projected rates, as applied
+            offset_rate = (offset[b, c] - theta2) / h
+            psi[b, c], wanted = sliding_demand(law, estimate, stroke[b, c], rate,
+                                               requested_force[b, c], requested_force_rate[b, c])
+            command[b, c] = held_flow(model, terms, (wanted - gain_rate * ideal - offset_rate) / theta1, rate,
+                                      law[HOLD])
+
+
+@njit(cache=True)
+def _adaptive_reset_kernel(model, precharge, e, stroke, stroke_rate, cylinder_pressure, accumulator_pressure,
+                           strut_force, gain, offset):
+    """Estimates (B, C) from the measurement (B, C): theta1 = theta1_0, theta2 = F_s - theta1_0 F^_s
+    (projected)."""
+    for b in range(stroke.shape[0]):
+        for c in range(stroke.shape[1]):
+            ideal = strut_terms(model, precharge[c], stroke[b, c], stroke_rate[b, c], cylinder_pressure[b, c],
+                                accumulator_pressure[b, c])[0]
+            gain[b, c] = e[NOMINAL_GAIN]
+            offset[b, c] = min(max(strut_force[b, c] - e[NOMINAL_GAIN] * ideal, -e[OFFSET_MAX]), e[OFFSET_MAX])
+
+
 class AdaptiveStrutLaw(SlidingStrutLaw):
-    """Sliding-type strut law on an online estimate of the real force (gain and offset)."""
+    """Sliding-type strut law on an online estimate of the real force (gain and offset).
+
+    Its state: the stroke-rate memory and the estimates `gain` theta1 and `offset` theta2 [N]
+    (B, C). One tick is `_adaptive_kernel`.
+    """
 
     SETTINGS = ADAPTIVE_SETTINGS
 
@@ -70,44 +135,36 @@ class AdaptiveStrutLaw(SlidingStrutLaw):
         s = self.settings
         if not s["adaptive.gain_min"] <= s["adaptive.nominal_gain"] <= s["adaptive.gain_max"]:
             raise ValueError("adaptive.nominal_gain must lie in [adaptive.gain_min, adaptive.gain_max]")
+        self.estimator = np.empty(N_ESTIMATOR_PARAMS)
+        self.estimator[PERIOD] = self.period
+        for index, key in ((GAIN_TIME, "adaptive.gain_time"), (OFFSET_TIME, "adaptive.offset_time"),
+                           (LEAKAGE, "adaptive.leakage"), (NOMINAL_GAIN, "adaptive.nominal_gain"),
+                           (GAIN_MIN, "adaptive.gain_min"), (GAIN_MAX, "adaptive.gain_max"),
+                           (OFFSET_MAX, "adaptive.offset_max"), (FORCE_SCALE, "adaptive.force_scale")):
+            self.estimator[index] = s[key]
         self.gain = None
         self.offset = None
 
     def reset(self, strut, requested_force=None, requested_force_rate=None):
         """Estimates from the measurement: theta1 = theta1_0, theta2 = F_s - theta1_0 F^_s."""
         super().reset(strut)
-        s = self.settings
-        ideal = self.actuator.terms(strut)["ideal_force"]
-        self.gain = np.full(ideal.shape, s["adaptive.nominal_gain"])
-        self.offset = np.clip(np.asarray(strut.strut_force, float) - self.gain * ideal,
-                              -s["adaptive.offset_max"], s["adaptive.offset_max"])
+        measured = self._measured(strut)
+        shape = measured[0].shape
+        self.gain, self.offset = np.empty(shape), np.empty(shape)
+        _adaptive_reset_kernel(self.actuator.params, self.actuator.precharge, self.estimator, *measured,
+                               as_shape(strut.strut_force, shape), self.gain, self.offset)
 
     def step(self, strut, requested_force, requested_force_rate):
         """Valve flow command u (B, C) [m^3/s]; updates the estimates by one control period."""
         self._check(strut)
         if self.gain is None or self.gain.shape != np.shape(strut.stroke):
             self.reset(strut)
-        s = self.settings
-        h = self.period
-        terms = self.actuator.terms(strut)
-        ideal = terms["ideal_force"]
-        scale = s["adaptive.force_scale"]
-        estimate = self.gain * ideal + self.offset
-        error = (strut.strut_force - estimate) / scale
-        sigma = s["adaptive.leakage"]
-        gain_rate = (ideal / scale) * error / s["adaptive.gain_time"] - sigma * (self.gain - s["adaptive.nominal_gain"])
-        offset_rate = scale * error / s["adaptive.offset_time"] - sigma * self.offset
-        gain_next = np.clip(self.gain + h * gain_rate, s["adaptive.gain_min"], s["adaptive.gain_max"])
-        offset_next = np.clip(self.offset + h * offset_rate, -s["adaptive.offset_max"], s["adaptive.offset_max"])
-        gain_rate = (gain_next - self.gain) / h          # the projected rates, as applied
-        offset_rate = (offset_next - self.offset) / h
-
-        rate = self.held_stroke_rate(strut)
-        b, db = self.barrier(strut.stroke)
-        psi = estimate - requested_force + b
+        measured = self._measured(strut)
+        shape = measured[0].shape
+        psi, command = np.empty(shape), np.empty(shape)
+        _adaptive_kernel(self.actuator.params, self.actuator.precharge, self.params, self.estimator, *measured,
+                         as_shape(strut.strut_force, shape), as_shape(requested_force, shape),
+                         as_shape(requested_force_rate, shape), self._previous_rate, self.gain, self.offset, psi,
+                         command)
         self.macro_variable = psi
-        wanted = ((requested_force_rate - db * rate + self.force_rate_law(psi)
-                   - gain_rate * ideal - offset_rate) / self.gain)
-        command = self.actuator.flow_for_force_rate(strut, terms, wanted, rate, self.hold)
-        self.gain, self.offset = gain_next, offset_next
         return command

@@ -12,9 +12,15 @@ body accelerations (an IMU measures them; the plant outputs them): the derivativ
 expressions above with z_s'', theta'', phi'' taken from the measurement. Option
 ``rate_source: difference`` instead differences F_r over one control period and smooths it with
 a first-order low-pass of time constant ``rate_filter_time`` (for a body node without an IMU).
+
+Each law's tick is one numba kernel over the batch (`_synergetic_kernel` here,
+`skyhook._skyhook_kernel`) that computes the modal demands and allocates them with `allocate`.
 """
 
+import math
+
 import numpy as np
+from numba import njit
 
 from suspension_plant.equilibrium import allocation_matrix
 
@@ -29,6 +35,32 @@ RATE_SETTINGS = (
 )
 
 
+@njit(cache=True)
+def allocate(inverse, u_z, u_theta, u_phi, out, b):
+    """Row b of out (B, 4) <- the four strut forces [N] of the modal demands u_z [N], u_theta,
+    u_phi [N m] (eq. 2, 23), with `inverse` the inverse (4, 4) of the allocation matrix."""
+    for j in range(4):
+        out[b, j] = u_z * inverse[j, 0] + u_theta * inverse[j, 1] + u_phi * inverse[j, 2]
+
+
+@njit(cache=True)
+def _allocate_kernel(inverse, u_z, u_theta, u_phi, out):
+    """out (B, 4) <- `allocate` of the modal demands (B,)."""
+    for b in range(out.shape[0]):
+        allocate(inverse, u_z[b], u_theta[b], u_phi[b], out, b)
+
+
+@njit(cache=True)
+def _filter_rate(force, previous, rate, period, gain):
+    """Option rate_source = difference: rate (B, 4) <- rate + gain ((force - previous) / period - rate),
+    the low-pass filtered difference of F_r over one period; then previous (B, 4) <- force."""
+    for b in range(force.shape[0]):
+        for j in range(force.shape[1]):
+            raw = (force[b, j] - previous[b, j]) / period
+            rate[b, j] = rate[b, j] + gain * (raw - rate[b, j])
+            previous[b, j] = force[b, j]
+
+
 class Allocation:
     """Modal demands (u_z [N], u_theta [N m], u_phi [N m]) -> four strut forces [N] (eq. 2, 23).
 
@@ -41,21 +73,23 @@ class Allocation:
         self.inverse = np.linalg.inv(self.matrix)
 
     def forces(self, u_z, u_theta, u_phi):
-        """(B, 4) strut forces for modal demands, each (B,) (or scalars)."""
-        u_z, u_theta, u_phi = np.broadcast_arrays(np.asarray(u_z, float), np.asarray(u_theta, float),
-                                                  np.asarray(u_phi, float))
-        inv = self.inverse
-        return (np.multiply.outer(u_z, inv[:, 0]) + np.multiply.outer(u_theta, inv[:, 1])
-                + np.multiply.outer(u_phi, inv[:, 2]))
+        """(..., 4) strut forces for modal demands of any one shape (or scalars)."""
+        u = np.broadcast_arrays(*(np.asarray(v, float) for v in (u_z, u_theta, u_phi)))
+        out = np.empty((u[0].size, 4))
+        _allocate_kernel(self.inverse, *(v.ravel() for v in u), out)
+        return out.reshape(u[0].shape + (4,))
 
 
 class BodyLawBase:
     """Common part of body laws: settings, allocation, the F_r' source, reset and rest.
 
-    A subclass defines `SETTINGS` (its own + RATE_SETTINGS) and `modal_demand(body)`.
+    A subclass defines `SETTINGS` (its own + RATE_SETTINGS), `KERNEL` (its tick: F_r and the
+    analytic F_r' of a batch, see `_synergetic_kernel`) and in `__init__` the float vector
+    `constants` the kernel reads.
     """
 
     SETTINGS = RATE_SETTINGS
+    KERNEL = None
 
     def __init__(self, model, settings, period, corners=ALL_CORNERS):
         if tuple(corners) != ALL_CORNERS:
@@ -68,42 +102,68 @@ class BodyLawBase:
         self.pitch_inertia = float(model["vehicle.pitch_inertia"])
         self.gravity = float(model["vehicle.gravity"])
         self.allocation = Allocation(model)
+        self.constants = None
+        self.difference = self.settings["rate_source"] == "difference"
+        self._filter_gain = self.period / (self.settings["rate_filter_time"] + self.period)
         self._previous = None
         self._rate = None
 
-    def modal_demand(self, body):
-        """((u_z, u_theta, u_phi), (u_z', u_theta', u_phi')), each (B,), the second from the
-        measured accelerations."""
-        raise NotImplementedError
-
     def _forces(self, body):
-        (u, du) = self.modal_demand(body)
-        return self.allocation.forces(*u), self.allocation.forces(*du)
+        """(F_r, analytic F_r') (B, 4) of the law's kernel."""
+        force = np.empty((len(body.heave), 4))
+        rate = np.empty_like(force)
+        self.KERNEL(self.constants, body.heave, body.roll, body.pitch, body.heave_rate, body.roll_rate,
+                    body.pitch_rate, body.heave_acc, body.roll_acc, body.pitch_acc, self.allocation.inverse,
+                    force, rate)
+        return force, rate
 
     def reset(self, body):
-        """Initialise the F_r' filter from the current measurement (bumpless take-over)."""
-        force, rate = self._forces(body)
-        self._previous = force
-        self._rate = np.where(np.isfinite(rate), rate, 0.0)
+        """Initialise the F_r' filter (rate_source = difference) from the current measurement
+        (bumpless take-over); nothing to do with the IMU's rate."""
+        if not self.difference:
+            return
+        self._previous, self._rate = self._forces(body)
+        self._rate[~np.isfinite(self._rate)] = 0.0
 
     def step(self, body):
         """One control tick: (requested_force F_r (B, 4) [N], requested_force_rate F_r' (B, 4) [N/s])."""
         force, rate = self._forces(body)
-        if self.settings["rate_source"] == "imu":
+        if not self.difference:
             return force, rate
         if self._previous is None or self._previous.shape != force.shape:
             self.reset(body)
-        raw = (force - self._previous) / self.period
-        tau = self.settings["rate_filter_time"]
-        self._rate = self._rate + (self.period / (tau + self.period)) * (raw - self._rate)
-        self._previous = force
+        _filter_rate(force, self._previous, self._rate, self.period, self._filter_gain)
         return force, self._rate.copy()
 
     def rest_request(self, pose):
         """Requested forces F_r (4,) [N] of the body at rest (zero rates) at pose (heave, roll, pitch)."""
-        body = BodyMeasurement.from_vectors(np.asarray(pose, dtype=float)[None, :])
-        (u, _) = self.modal_demand(body)
-        return self.allocation.forces(*u)[0]
+        return self._forces(BodyMeasurement.from_vectors(np.asarray(pose, dtype=float)[None, :]))[0][0]
+
+
+#: indices of `SynergeticBodyLaw.constants`
+(MASS, ROLL_INERTIA, PITCH_INERTIA, GRAVITY, LAMBDA1, LAMBDA2, LAMBDA3, LAMBDA4, LAMBDA5, LAMBDA6, HEAVE_REF,
+ ROLL_REF, PITCH_REF, N_CONSTANTS) = range(14)
+
+
+@njit(cache=True)
+def _synergetic_kernel(k, heave, roll, pitch, heave_rate, roll_rate, pitch_rate, heave_acc, roll_acc, pitch_acc,
+                       inverse, force, rate):
+    """One tick of the synergetic body law for a batch: the body measurement (B,) (pose, rates,
+    accelerations), k (N_CONSTANTS,) the law's constants, inverse (4, 4) the allocation's;
+    writes F_r [N] and F_r' [N/s] (B, 4), F_r' analytic from the measured accelerations."""
+    for b in range(heave.shape[0]):
+        u_z = k[MASS] * (k[GRAVITY] + k[LAMBDA2] * (k[HEAVE_REF] - heave[b]) - k[LAMBDA1] * heave_rate[b])
+        du_z = k[MASS] * (-k[LAMBDA2] * heave_rate[b] - k[LAMBDA1] * heave_acc[b])
+        cos_t = math.cos(roll[b])
+        u_t = k[ROLL_INERTIA] * (k[LAMBDA6] * (k[ROLL_REF] - roll[b]) - k[LAMBDA5] * roll_rate[b]) / cos_t
+        du_t = (k[ROLL_INERTIA] * (-k[LAMBDA6] * roll_rate[b] - k[LAMBDA5] * roll_acc[b]) / cos_t
+                + u_t * math.tan(roll[b]) * roll_rate[b])
+        cos_p = math.cos(pitch[b])
+        u_p = k[PITCH_INERTIA] * (k[LAMBDA4] * (k[PITCH_REF] - pitch[b]) - k[LAMBDA3] * pitch_rate[b]) / cos_p
+        du_p = (k[PITCH_INERTIA] * (-k[LAMBDA4] * pitch_rate[b] - k[LAMBDA3] * pitch_acc[b]) / cos_p
+                + u_p * math.tan(pitch[b]) * pitch_rate[b])
+        allocate(inverse, u_z, u_t, u_p, force, b)
+        allocate(inverse, du_z, du_t, du_p, rate, b)
 
 
 class SynergeticBodyLaw(BodyLawBase):
@@ -122,17 +182,11 @@ class SynergeticBodyLaw(BodyLawBase):
         Setting("pitch_ref", 0.0, "rad", "pitch reference phi_ref, front up (paper's sign)", low=-0.2, high=0.2),
     ) + RATE_SETTINGS
 
-    def modal_demand(self, body):
+    KERNEL = staticmethod(_synergetic_kernel)
+
+    def __init__(self, model, settings, period, corners=ALL_CORNERS):
+        super().__init__(model, settings, period, corners)
         s = self.settings
-        m, ix, iy, g = self.mass, self.roll_inertia, self.pitch_inertia, self.gravity
-        u_z = m * (g + s["lambda2"] * (s["heave_ref"] - body.heave) - s["lambda1"] * body.heave_rate)
-        du_z = m * (-s["lambda2"] * body.heave_rate - s["lambda1"] * body.heave_acc)
-        cos_t = np.cos(body.roll)
-        u_t = ix * (s["lambda6"] * (s["roll_ref"] - body.roll) - s["lambda5"] * body.roll_rate) / cos_t
-        du_t = (ix * (-s["lambda6"] * body.roll_rate - s["lambda5"] * body.roll_acc) / cos_t
-                + u_t * np.tan(body.roll) * body.roll_rate)
-        cos_p = np.cos(body.pitch)
-        u_p = iy * (s["lambda4"] * (s["pitch_ref"] - body.pitch) - s["lambda3"] * body.pitch_rate) / cos_p
-        du_p = (iy * (-s["lambda4"] * body.pitch_rate - s["lambda3"] * body.pitch_acc) / cos_p
-                + u_p * np.tan(body.pitch) * body.pitch_rate)
-        return (u_z, u_t, u_p), (du_z, du_t, du_p)
+        self.constants = np.array([self.mass, self.roll_inertia, self.pitch_inertia, self.gravity]
+                                  + [s[f"lambda{i}"] for i in range(1, 7)]
+                                  + [s["heave_ref"], s["roll_ref"], s["pitch_ref"]])

@@ -7,7 +7,7 @@ from suspension_sil import topics as T
 from suspension_sil.rosnode import GraphNode, LocalParam, main_for
 
 from . import registry
-from ._node_settings import LawSwap, build_law, setting_params
+from ._node_settings import LawSwap, build_law, chosen_controller, setting_params
 from .settings import BODY_SECTION
 
 
@@ -20,16 +20,11 @@ def _node_class():
         SECTION = BODY_SECTION
 
         def extra_parameters(self, config):
-            # the controller is chosen before the laws' settings can be declared
-            self.declare_parameter("controller", "sliding")
-            name = self.get_parameter("controller").value
-            if name not in registry.names():
-                raise SystemExit(f"body_controller: unknown controller {name!r}; known: {', '.join(registry.names())}")
-            self.undeclare_parameter("controller")
+            name, controller = chosen_controller(self, "body_controller")
             spec = registry.get(name)
             if spec.body_law is None:
                 raise SystemExit(f"body_controller: controller {name!r} has no body law (do not start this node)")
-            return [LocalParam("controller", name, "controller under test", choices=registry.names()),
+            return [controller,
                     LocalParam("duration", 10.0, "simulated time of the run [s]", low=1e-6),
                     LocalParam("graph", T.node_keys(), "fully qualified names of the graph's nodes")] \
                 + setting_params(spec, BODY_SECTION, config)

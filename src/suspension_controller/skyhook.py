@@ -26,8 +26,9 @@ I_x, I_y (so a mass mismatch moves them as it would on a real car tuned on nomin
 import math
 
 import numpy as np
+from numba import njit
 
-from .body_law import RATE_SETTINGS, BodyLawBase
+from .body_law import RATE_SETTINGS, BodyLawBase, allocate
 from .settings import Setting
 
 
@@ -36,6 +37,23 @@ def skyhook_gains(mass, roll_inertia, pitch_inertia, damping_ratio, heave_hz, ro
     return (2.0 * damping_ratio * mass * 2.0 * math.pi * heave_hz,
             2.0 * damping_ratio * roll_inertia * 2.0 * math.pi * roll_hz,
             2.0 * damping_ratio * pitch_inertia * 2.0 * math.pi * pitch_hz)
+
+
+#: indices of `SkyhookBodyLaw.constants`
+WEIGHT, HEAVE_DAMPING, ROLL_DAMPING, PITCH_DAMPING, N_CONSTANTS = range(5)
+
+
+@njit(cache=True)
+def _skyhook_kernel(k, heave, roll, pitch, heave_rate, roll_rate, pitch_rate, heave_acc, roll_acc, pitch_acc,
+                    inverse, force, rate):
+    """One tick of the skyhook body law for a batch: the body measurement (B,) (the pose is not
+    used), k (N_CONSTANTS,) the weight M g and the gains, inverse (4, 4) the allocation's; writes
+    F_r [N] and F_r' [N/s] (B, 4), F_r' from the measured accelerations."""
+    for b in range(heave.shape[0]):
+        allocate(inverse, k[WEIGHT] - k[HEAVE_DAMPING] * heave_rate[b], -k[ROLL_DAMPING] * roll_rate[b],
+                 -k[PITCH_DAMPING] * pitch_rate[b], force, b)
+        allocate(inverse, -k[HEAVE_DAMPING] * heave_acc[b], -k[ROLL_DAMPING] * roll_acc[b],
+                 -k[PITCH_DAMPING] * pitch_acc[b], rate, b)
 
 
 class SkyhookBodyLaw(BodyLawBase):
@@ -52,16 +70,12 @@ class SkyhookBodyLaw(BodyLawBase):
                 "preset's passive pitch mode)", low=0.0, low_open=True),
     ) + RATE_SETTINGS
 
+    KERNEL = staticmethod(_skyhook_kernel)
+
     def __init__(self, model, settings, period, corners=(0, 1, 2, 3)):
         super().__init__(model, settings, period, corners)
         s = self.settings
         self.gains = skyhook_gains(self.mass, self.roll_inertia, self.pitch_inertia, s["skyhook.damping_ratio"],
                                    s["skyhook.heave_frequency"], s["skyhook.roll_frequency"],
                                    s["skyhook.pitch_frequency"])
-
-    def modal_demand(self, body):
-        c_z, c_t, c_p = self.gains
-        weight = self.mass * self.gravity
-        u = (weight - c_z * body.heave_rate, -c_t * body.roll_rate, -c_p * body.pitch_rate)
-        du = (-c_z * body.heave_acc, -c_t * body.roll_acc, -c_p * body.pitch_acc)
-        return tuple(np.asarray(v, float) for v in u), du
+        self.constants = np.array((self.mass * self.gravity,) + self.gains)

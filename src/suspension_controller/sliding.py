@@ -24,7 +24,7 @@ law as printed, evaluated at the samples):
   up to 0.45, against 0.05 with the prediction.
 * ``held_command: exact``: the orifice and accumulator are linearised at the measured state
   and u is chosen so that the pressure change at the end of the held period is the wanted one
-  (`IdealStrutModel.flow_for_force_rate`). On the paper preset the orifice is so small that
+  (`actuator_model.held_flow`). On the paper preset the orifice is so small that
   this equals the continuous law; on the realistic preset the orifice's time constant is
   below a period, the pumped oil flows on into the accumulator, and the continuous law
   converged about three times slower than T_L.
@@ -43,8 +43,9 @@ import math
 import warnings
 
 import numpy as np
+from numba import njit
 
-from .actuator_model import IdealStrutModel
+from .actuator_model import IdealStrutModel, as_shape, held_flow, strut_terms
 from .settings import Setting, resolve
 from .signals import ALL_CORNERS
 
@@ -70,6 +71,77 @@ SLIDING_SETTINGS = (
 )
 
 
+#: indices of `SlidingStrutLaw.params`, the law's constants as one float vector for the kernels
+# (PREDICT 1 with the half-period stroke-rate prediction; HOLD the held period [s], 0 for the
+# continuous law)
+(BARRIER_GAIN, BARRIER_K, BARRIER_LIMIT, TIME_CONSTANT, SWITCHING_GAIN, BOUNDARY_LAYER, PREDICT, HOLD,
+ N_PARAMS) = range(9)
+
+
+@njit(cache=True)
+def barrier(stroke, gain, k, limit):
+    """(b [N], db/ds_c [N/m]) of the tangent barrier a tan(k s_c), k = pi / (2 s_c,max), at one
+    stroke [m], continued as its tangent line beyond |s_c| = limit."""
+    inner = min(max(stroke, -limit), limit)
+    t = math.tan(k * inner)
+    slope = gain * k * (1.0 + t * t)
+    return gain * t + slope * (stroke - inner), slope
+
+
+@njit(cache=True)
+def psi_rate(psi, time_constant, switching_gain, boundary_layer):
+    """Wanted dpsi/dt [N/s] for the macro variable psi [N]: -psi/T_L - K sat(psi/Phi) (K = 0: off)."""
+    rate = -psi / time_constant
+    if switching_gain > 0.0:
+        rate = rate - switching_gain * min(max(psi / boundary_layer, -1.0), 1.0)
+    return rate
+
+
+@njit(cache=True)
+def measured_strut(model, precharge, law, stroke, stroke_rate, cylinder_pressure, accumulator_pressure,
+                   previous_rate, b, c):
+    """(model terms `strut_terms`, held stroke rate [m/s]) of strut (b, c) of the measurement
+    arrays (B, C). The held rate is the measured one, or with the half-period prediction
+    (law[PREDICT]) its extrapolation to the middle of the coming period from the stroke-rate
+    memory previous_rate (B, C), whose element (b, c) is then set to the measured rate."""
+    rate = stroke_rate[b, c]
+    terms = strut_terms(model, precharge[c], stroke[b, c], rate, cylinder_pressure[b, c], accumulator_pressure[b, c])
+    held = rate + 0.5 * (rate - previous_rate[b, c]) if law[PREDICT] != 0.0 else rate
+    previous_rate[b, c] = rate
+    return terms, held
+
+
+@njit(cache=True)
+def sliding_demand(law, force, stroke, stroke_rate, requested_force, requested_force_rate):
+    """(psi [N], wanted rate of `force` [N/s]) of one strut: psi = force - F_r + b(s_c) and
+    F_r' - db/ds_c s_c' + psi_rate(psi), so that T_L psi' + psi = -T_L K sat(psi/Phi). `force` is
+    the law's force estimate (F^_s for the sliding law), `stroke_rate` the held one."""
+    b, db = barrier(stroke, law[BARRIER_GAIN], law[BARRIER_K], law[BARRIER_LIMIT])
+    psi = force - requested_force + b
+    wanted = requested_force_rate - db * stroke_rate + psi_rate(psi, law[TIME_CONSTANT], law[SWITCHING_GAIN],
+                                                                 law[BOUNDARY_LAYER])
+    return psi, wanted
+
+
+@njit(cache=True)
+def _sliding_kernel(model, precharge, law, stroke, stroke_rate, cylinder_pressure, accumulator_pressure,
+                    requested_force, requested_force_rate, previous_rate, psi, command):
+    """One tick of the sliding law at every strut (b, c).
+
+    model (actuator_model.N_PARAMS,), precharge (C,): the controller's strut model; law
+    (N_PARAMS,): the law's constants; the measurement, F_r and F_r' (B, C). Writes the macro
+    variable psi [N] and the valve flow command [m^3/s] (B, C) and sets previous_rate (B, C),
+    the stroke-rate memory, to the measured stroke rate.
+    """
+    for b in range(stroke.shape[0]):
+        for c in range(stroke.shape[1]):
+            terms, rate = measured_strut(model, precharge, law, stroke, stroke_rate, cylinder_pressure,
+                                         accumulator_pressure, previous_rate, b, c)
+            psi[b, c], wanted = sliding_demand(law, terms[0], stroke[b, c], rate, requested_force[b, c],
+                                               requested_force_rate[b, c])
+            command[b, c] = held_flow(model, terms, wanted, rate, law[HOLD])
+
+
 class StrutBarrier:
     """The tangent stroke barrier b(s_c) = a tan(pi s_c / (2 s_c,max)) and its slope db/ds_c."""
 
@@ -78,14 +150,11 @@ class StrutBarrier:
         self.stroke_max = float(stroke_max)
         self.clip = float(clip)
         self.k = math.pi / (2.0 * self.stroke_max)
+        self.limit = self.clip * self.stroke_max
 
     def __call__(self, stroke):
-        """(b [N], db/ds_c [N/m]) with the stroke (any shape) [m]."""
-        limit = self.clip * self.stroke_max
-        inner = np.clip(stroke, -limit, limit)
-        t = np.tan(self.k * inner)
-        slope = self.gain * self.k * (1.0 + t * t)
-        return self.gain * t + slope * (stroke - inner), slope
+        """(b [N], db/ds_c [N/m]) with the stroke (any shape) [m] (`barrier` elementwise)."""
+        return np.vectorize(barrier, otypes=(float, float))(stroke, self.gain, self.k, self.limit)
 
 
 class SlidingStrutLaw:
@@ -93,7 +162,7 @@ class SlidingStrutLaw:
 
     Law(model, settings, period, corners); step(strut, requested_force, requested_force_rate)
     -> valve flow command (B, C) [m^3/s]. Its only state is the previous stroke rate, for the
-    half-period prediction; reset sets it to the measured one.
+    half-period prediction; reset sets it to the measured one. One tick is `_sliding_kernel`.
     """
 
     SETTINGS = SLIDING_SETTINGS
@@ -119,6 +188,12 @@ class SlidingStrutLaw:
         self.hold = self.period if s["held_command"] == "exact" else None
         self.actuator = IdealStrutModel(model, self.corners)
         self.barrier = StrutBarrier(s["barrier_gain"], model["strut.stroke_max"], s["barrier_clip"])
+        self.params = np.empty(N_PARAMS)
+        self.params[[BARRIER_GAIN, BARRIER_K, BARRIER_LIMIT]] = self.barrier.gain, self.barrier.k, self.barrier.limit
+        self.params[[TIME_CONSTANT, SWITCHING_GAIN, BOUNDARY_LAYER]] = (self.time_constant, self.switching_gain,
+                                                                         self.boundary_layer)
+        self.params[PREDICT] = float(self.predict)
+        self.params[HOLD] = 0.0 if self.hold is None else self.hold
         self.macro_variable = None
         self._previous_rate = None
 
@@ -126,22 +201,21 @@ class SlidingStrutLaw:
         if tuple(strut.corners) != self.corners:
             raise ValueError(f"measurement of corners {tuple(strut.corners)} given to the law of corners {self.corners}")
 
-    def force_rate_law(self, psi):
-        """Wanted dpsi/dt [N/s] for the macro variable psi [N]: -psi/T_L - K sat(psi/Phi)."""
-        rate = -psi / self.time_constant
-        if self.switching_gain > 0.0:
-            rate = rate - self.switching_gain * np.clip(psi / self.boundary_layer, -1.0, 1.0)
-        return rate
+    def _measured(self, strut):
+        """Checked measurement arrays (stroke, stroke rate, p_c, p_a), each (B, C), for the
+        kernels; (re)starts the stroke-rate memory if it is missing or of another shape."""
+        self._check(strut)
+        stroke = np.asarray(strut.stroke, dtype=float)
+        shape = stroke.shape
+        rate = as_shape(strut.stroke_rate, shape)
+        if self._previous_rate is None or self._previous_rate.shape != shape:
+            self._previous_rate = np.array(rate)
+        return stroke, rate, as_shape(strut.cylinder_pressure, shape), as_shape(strut.accumulator_pressure, shape)
 
-    def held_stroke_rate(self, strut):
-        """Stroke rate [m/s] (B, C) the held command is computed for: the measured one, or with
-        the half-period prediction its extrapolation to the middle of the coming period."""
-        rate = np.array(strut.stroke_rate, dtype=float)
-        if self._previous_rate is None or self._previous_rate.shape != rate.shape:
-            self._previous_rate = rate
-        held = rate + 0.5 * (rate - self._previous_rate) if self.predict else rate
-        self._previous_rate = rate
-        return held
+    def force_rate_law(self, psi):
+        """Wanted dpsi/dt [N/s] for the macro variable psi [N] (any shape): -psi/T_L - K sat(psi/Phi)."""
+        return np.vectorize(psi_rate, otypes=(float,))(psi, self.time_constant, self.switching_gain,
+                                                       self.boundary_layer)
 
     def reset(self, strut, requested_force=None, requested_force_rate=None):
         """Initialise the stroke-rate memory from the measurement (bumpless take-over)."""
@@ -150,14 +224,14 @@ class SlidingStrutLaw:
 
     def step(self, strut, requested_force, requested_force_rate):
         """Valve flow command u (B, C) [m^3/s] for the measured strut state and F_r, F_r' (B, C)."""
-        self._check(strut)
-        terms = self.actuator.terms(strut)
-        rate = self.held_stroke_rate(strut)
-        b, db = self.barrier(strut.stroke)
-        psi = terms["ideal_force"] - requested_force + b
+        measured = self._measured(strut)
+        shape = measured[0].shape
+        psi, command = np.empty(shape), np.empty(shape)
+        _sliding_kernel(self.actuator.params, self.actuator.precharge, self.params, *measured,
+                        as_shape(requested_force, shape), as_shape(requested_force_rate, shape), self._previous_rate,
+                        psi, command)
         self.macro_variable = psi
-        wanted = requested_force_rate - db * rate + self.force_rate_law(psi)
-        return self.actuator.flow_for_force_rate(strut, terms, wanted, rate, self.hold)
+        return command
 
     def rest_force(self, requested_force, stroke):
         """Ideal strut force [N] the closed loop settles to at rest (psi = 0): F_r - a tan(...)."""

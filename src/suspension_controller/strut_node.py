@@ -9,7 +9,7 @@ from suspension_sil import topics as T
 from suspension_sil.rosnode import GraphNode, LocalParam, main_for
 
 from . import registry
-from ._node_settings import LawSwap, build_law, setting_params
+from ._node_settings import LawSwap, build_law, chosen_controller, setting_params
 from .settings import STRUT_SECTION
 
 
@@ -20,13 +20,9 @@ def _node_class():
         SECTION = STRUT_SECTION
 
         def extra_parameters(self, config):
-            self.declare_parameter("controller", "sliding")
-            name = self.get_parameter("controller").value
-            if name not in registry.names():
-                raise SystemExit(f"strut_controller: unknown controller {name!r}; known: {', '.join(registry.names())}")
-            self.undeclare_parameter("controller")
+            name, controller = chosen_controller(self, "strut_controller")
             ns = self.get_namespace().strip("/")
-            return [LocalParam("controller", name, "controller under test", choices=registry.names()),
+            return [controller,
                     LocalParam("corner", ns if ns in CORNERS else "fr", "the corner this node serves "
                                "(default: its namespace)", choices=CORNERS),
                     LocalParam("duration", 10.0, "simulated time of the run [s]", low=1e-6),

@@ -210,9 +210,10 @@ def composed_main(plan_path):
 
     import rclpy
 
-    from .rosnode import spin
+    from .rosnode import ignore_keyboard_interrupt, spin
     with open(plan_path) as f:
         plan = [NodeSpec(**d) for d in json.load(f)]
+    ignore_keyboard_interrupt()
     rclpy.init(args=["--ros-args"] + LOG_ARGS)
     nodes = []
     code = 0

@@ -33,14 +33,8 @@ def read_traces(bag, config, n):
         msg = m.message
         if m.topic == T.DIAGNOSTICS:
             for st in msg.status:
-                values = {}
-                for kv in st.values:
-                    try:
-                        values[kv.key] = json.loads(kv.value)
-                    except ValueError:
-                        values[kv.key] = kv.value
-                statuses[st.name] = {"level": st.level[0] if isinstance(st.level, bytes) else st.level,
-                                     "message": st.message, "values": values}
+                level, message, values = T.diagnostic_status(st)
+                statuses[st.name] = {"level": level, "message": message, "values": values}
             continue
         k = T.stamp_tick(msg.header.stamp, dt_ns)
         if not 0 <= k <= n:
@@ -89,19 +83,23 @@ def build_report(bag, config, controller, mode, nodes, duration):
     info = bag_info(bag)
     meta = read_metadata(bag).get("suspension_sil", {})
     own = json.loads(meta.get("published_by_recorder", "{}"))
-    expected = {}
+    expected, unknown = {}, set()
     for name, st in statuses.items():
         if name == "/metrics":
             continue
         for topic, count in (st["values"].get("published") or {}).items():
             expected[topic] = expected.get(topic, 0) + count
+            # a node without a final status (it died) may have sent more than its last status says:
+            # unknown; on /diagnostics that last status is its last message, so the count is exact
+            if not st["values"].get("finished") and topic != T.DIAGNOSTICS:
+                unknown.add(topic)
     diag_own = (statuses.get("/metrics", {}).get("values", {}).get("published") or {}).get(T.DIAGNOSTICS, 0)
     expected[T.DIAGNOSTICS] = expected.get(T.DIAGNOSTICS, 0) + diag_own
     for topic in (T.RECORDER_ACK, T.COMFORT):
         if topic in own:
             expected[topic] = own[topic]
-    topics = {name: {"type": t["type"], "expected": expected.get(name), "recorded": t["count"]}
-              for name, t in info["topics"].items()}
+    topics = {name: {"type": t["type"], "expected": None if name in unknown else expected.get(name),
+                     "recorded": t["count"]} for name, t in info["topics"].items()}
     timing = {k: plant.get(k) for k in ("wall_time_s", "jitter_mean_s", "jitter_p99_s", "jitter_max_s",
                                         "deadline_misses") if k in plant}
     timing["missed_commands"] = plant.get("missed_commands")

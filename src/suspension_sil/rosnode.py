@@ -318,6 +318,14 @@ def GraphNode():
     return _GRAPH_NODE
 
 
+def ignore_keyboard_interrupt():
+    """Before rclpy.init: let SIGINT stop the process through rclpy's own handler only (it shuts
+    the context down and `spin` returns), not also as a KeyboardInterrupt, which Python raises
+    wherever the main thread is, e.g. half-way through a callback writing the bag."""
+    import signal
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
 def spin(nodes, until=None):
     """Spin nodes on one EventsExecutor until `until()` is true (checked every 50 ms) or shutdown.
     Returns normally on Ctrl-C / SIGTERM (rclpy's ExternalShutdownException)."""
@@ -335,6 +343,11 @@ def spin(nodes, until=None):
                 executor.spin_once(timeout_sec=0.05)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except Exception:
+        # SIGINT / SIGTERM shut the context down from rclpy's signal thread while a callback may be
+        # running: its next publish fails ("context is invalid") and the executor passes that on
+        if rclpy.ok():
+            raise
     finally:
         executor.shutdown(timeout_sec=0.5)
 
@@ -343,6 +356,7 @@ def main_for(cls, args=None):
     """`main(args=None)` of a node: init, build the node, spin, close, exit code."""
     import rclpy
     argv = list(sys.argv if args is None else args)
+    ignore_keyboard_interrupt()
     rclpy.init(args=argv)
     node = None
     code = 0

@@ -21,6 +21,7 @@ sensor_msgs/JointState (stamped, named, float64): the meaning of every entry is 
 the converters' docstrings; unused entries are NaN.
 """
 
+import json
 import math
 from dataclasses import dataclass
 
@@ -361,3 +362,16 @@ def accel_core(msg):
 
 
 __all__ = ["CORNERS", "N_CORNERS", "Messages", "Topic", "topics", "node_keys", "table_markdown"]
+
+
+def diagnostic_status(status):
+    """(level int, message, {key: value}) of a diagnostic_msgs/DiagnosticStatus; values are
+    JSON where they parse (our nodes publish JSON), else the raw string."""
+    values = {}
+    for kv in status.values:
+        try:
+            values[kv.key] = json.loads(kv.value)
+        except ValueError:
+            values[kv.key] = kv.value
+    level = status.level[0] if isinstance(status.level, bytes) else status.level
+    return level, status.message, values

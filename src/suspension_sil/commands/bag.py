@@ -1,6 +1,7 @@
 """`suspension-sil bag`: look into a recorded run (`info`, like `ros2 bag info`) or rescue a
 truncated one (`recover`)."""
 
+import struct
 import sys
 from pathlib import Path
 
@@ -21,11 +22,17 @@ def add_parser(sub):
 
 
 def main_info(args):
+    from mcap.exceptions import McapError
+
     from metrics.bag import BagError, bag_info, format_bag_info
     try:
         info = bag_info(args.file, allow_truncated=True)
     except (BagError, OSError) as exc:
         print(f"suspension-sil bag info: {exc}", file=sys.stderr)
+        return 1
+    except (McapError, struct.error) as exc:  # a footer is there but what it points to is damaged
+        print(f"suspension-sil bag info: {args.file}: damaged MCAP summary or index ({exc}); "
+              f"`suspension-sil bag recover {args.file}` rebuilds a complete file from its records", file=sys.stderr)
         return 1
     if args.json:
         print_json(info)

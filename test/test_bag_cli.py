@@ -1,0 +1,200 @@
+"""`suspension-sil bag info` and `bag recover` on a recorded run, on cut and damaged copies of it,
+and on files that are not bags.
+
+The recording is a 1 s composed run (`suspension-sil run --composed`) in a ROS domain of its own
+with localhost discovery; the bag commands run in-process through `cli.main` (one real
+subprocess checks the exit status and the one-line error).
+"""
+
+import json
+import os
+import shutil
+import struct
+import subprocess
+import sys
+from importlib.metadata import version
+
+import pytest
+
+pytest.importorskip("rclpy")
+
+from mcap.reader import make_reader  # noqa: E402
+
+from metrics.bag import read_messages  # noqa: E402
+from suspension_sil import topics as T  # noqa: E402
+from suspension_sil.cli import main as cli  # noqa: E402
+
+DURATION = 1.0
+
+
+def _domain(offset):
+    # test_graph_run.py uses offsets 0..2 and test_graph_faults.py 10..13 of the same formula
+    return 1 + (os.getpid() * 3 + offset) % 101
+
+
+def _processes_mentioning(text):
+    found = []
+    for d in os.listdir("/proc"):
+        try:
+            with open(f"/proc/{d}/cmdline", "rb") as f:
+                if text.encode() in f.read():
+                    found.append(int(d))
+        except (OSError, ValueError):
+            continue
+    return found
+
+
+@pytest.fixture(scope="module")
+def recorded(tmp_path_factory):
+    out = tmp_path_factory.mktemp("recorded")
+    env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+    proc = subprocess.run([sys.executable, "-m", "suspension_sil", "run", "--composed", "--duration", repr(DURATION),
+                           "--out", str(out), "--domain-id", str(_domain(20)), "--json"],
+                          env=env, capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0, proc.stderr
+    assert not _processes_mentioning(str(out))  # the composed process is gone too
+    report = json.loads((out / "report.json").read_text())
+    return {"out": out, "bag": out / "run.mcap", "report": report}
+
+
+def _info(capsys, *args):
+    code = cli(["bag", "info", *map(str, args)])
+    captured = capsys.readouterr()
+    return code, captured.out, captured.err
+
+
+def _counts(path, allow_truncated=False):
+    counts = {}
+    for m in read_messages(path, allow_truncated=allow_truncated):
+        counts[m.topic] = counts.get(m.topic, 0) + 1
+    return counts
+
+
+def _one_line_error(code, out, err, *words):
+    assert code != 0
+    assert out == ""
+    lines = err.strip().splitlines()
+    assert len(lines) == 1, err
+    assert "Traceback" not in err
+    for w in words:
+        assert w in lines[0], lines[0]
+
+
+def test_info_lists_topics_types_counts_rates_duration(recorded, capsys):
+    code, out, err = _info(capsys, recorded["bag"])
+    assert code == 0, err
+    assert "TRUNCATED" not in out
+    n = int(round(DURATION * 1000)) + 1
+    table = T.topics(recorded["report"]["nodes"])
+    for t in table:
+        count = recorded["report"]["topics"][t.name]["recorded"]
+        if t.per_tick:
+            assert count == n, t.name
+        line = next(x for x in out.splitlines() if f"Topic: {t.name} |" in x)
+        assert f"| Type: {t.type} |" in line and f"| Count: {count} |" in line, line
+        assert " Hz |" in line.split("Rate:")[1], line
+    assert len([x for x in out.splitlines() if "Topic: " in x]) == len(table)
+    # rates and duration as the --json summary has them
+    assert cli(["bag", "info", "--json", str(recorded["bag"])]) == 0
+    info = json.loads(capsys.readouterr().out)
+    assert info["complete"] and info["message_count"] == sum(t["count"] for t in info["topics"].values())
+    clock = info["topics"]["/clock"]
+    assert clock["rate_hz"] == pytest.approx((clock["count"] - 1) / ((clock["last_ns"] - clock["first_ns"]) * 1e-9))
+    assert f"Rate: {clock['rate_hz']:.2f} Hz" in out
+    assert info["duration_ns"] == info["end_ns"] - info["start_ns"] > 0
+    assert f"Duration:          {info['duration_ns'] / 1e9:.9f}s" in out
+    assert f"Messages:          {info['message_count']}" in out
+
+
+def test_info_shows_the_stored_metadata(recorded, capsys):
+    code, out, _ = _info(capsys, recorded["bag"])
+    assert code == 0
+    meta = {}
+    for line in out.splitlines():
+        if "suspension_sil: " in line:
+            key, _, value = line.split("suspension_sil: ", 1)[1].partition(" = ")
+            meta[key] = value
+    assert meta["seed"] == "1"
+    assert meta["version"] == version("suspension-sil")
+    assert meta["command_line"].startswith("suspension-sil run --composed --duration 1.0")
+    assert meta["controller"] == "sliding" and meta["mode"] == "lockstep"
+    assert "ROS Distro:        jazzy" in out
+    # the text shows the parameter YAML's first 100 characters and its size; --json has all of it
+    assert cli(["bag", "info", "--json", str(recorded["bag"])]) == 0
+    stored = json.loads(capsys.readouterr().out)["metadata"]["suspension_sil"]["parameters"]
+    assert meta["parameters"].endswith(f"... ({len(stored)} chars)")
+    assert "ros__parameters" in stored and "control_rate_hz: 1000" in stored
+
+
+def test_info_on_a_cut_bag_says_truncated_and_hints_recover(recorded, capsys, tmp_path):
+    data = recorded["bag"].read_bytes()
+    cut = tmp_path / "cut.mcap"
+    cut.write_bytes(data[:len(data) * 6 // 10])
+    code, out, _ = _info(capsys, cut)
+    assert code == 0
+    assert "TRUNCATED" in out and f"suspension-sil bag recover {cut}" in out
+    counts = _counts(cut, allow_truncated=True)
+    assert 0 < counts["/clock"] < recorded["report"]["topics"]["/clock"]["recorded"]
+    assert f"Topic: /clock | Type: rosgraph_msgs/msg/Clock | Count: {counts['/clock']} |" in out
+    assert "suspension_sil: seed = 1" in out  # written when the file opened
+    # recover: complete, indexed, the same messages
+    assert cli(["bag", "recover", str(cut)]) == 0
+    fixed = tmp_path / "cut.recovered.mcap"
+    assert str(fixed) in capsys.readouterr().out
+    with open(fixed, "rb") as f:
+        summary = make_reader(f).get_summary()
+    assert summary is not None and summary.chunk_indexes
+    assert {summary.channels[c].topic: k for c, k in summary.statistics.channel_message_counts.items() if k} == counts
+    assert _counts(fixed) == counts
+    code, out, _ = _info(capsys, fixed)
+    assert code == 0 and "TRUNCATED" not in out
+
+
+def test_info_on_a_bag_cut_before_its_first_chunk(recorded, capsys, tmp_path):
+    for size in (0, 8):  # killed before anything reached disk; only the magic
+        cut = tmp_path / f"cut{size}.mcap"
+        cut.write_bytes(recorded["bag"].read_bytes()[:size])
+        code, out, _ = _info(capsys, cut)
+        assert code == 0
+        assert "Messages:          0" in out and "TRUNCATED" in out and "bag recover" in out
+
+
+def test_info_on_a_missing_file_is_one_line_and_fails(tmp_path):
+    missing = tmp_path / "nothing.mcap"
+    proc = subprocess.run([sys.executable, "-m", "suspension_sil", "bag", "info", str(missing)],
+                          capture_output=True, text=True, timeout=60)
+    _one_line_error(proc.returncode, proc.stdout, proc.stderr, "not found", str(missing))
+
+
+def test_info_on_files_that_are_not_bags(recorded, capsys, tmp_path):
+    _one_line_error(*_info(capsys, recorded["out"] / "params.yaml"), "not an MCAP file")
+    _one_line_error(*_info(capsys, recorded["out"] / "report.png"), "not an MCAP file")
+    _one_line_error(*_info(capsys, recorded["out"]), "is a directory", "run.mcap")
+    _one_line_error(*_info(capsys, tmp_path / "nothing.mcap"), "not found")
+
+
+def test_info_on_a_damaged_summary_is_one_line_and_hints_recover(recorded, capsys, tmp_path):
+    data = bytearray(recorded["bag"].read_bytes())
+    footer = len(data) - 8 - 29  # opcode, length, summary start, summary offset start, crc; then the magic
+    summary_start = struct.unpack_from("<Q", data, footer + 9)[0]
+    struct.pack_into("<Q", data, footer + 9, summary_start + 7)
+    bad = tmp_path / "damaged.mcap"
+    bad.write_bytes(bytes(data))
+    _one_line_error(*_info(capsys, bad), "damaged", f"suspension-sil bag recover {bad}")
+    assert cli(["bag", "recover", str(bad)]) == 0  # the records themselves are intact
+    capsys.readouterr()
+    assert _counts(tmp_path / "damaged.recovered.mcap") == _counts(recorded["bag"])
+
+
+def test_recover_errors_are_one_line(recorded, capsys, tmp_path):
+    for path, words in ((tmp_path / "nothing.mcap", ("not found",)),
+                        (recorded["out"] / "params.yaml", ("not an MCAP file",))):
+        code = cli(["bag", "recover", str(path)])
+        captured = capsys.readouterr()
+        _one_line_error(code, captured.out, captured.err, *words)
+    copy = tmp_path / "run.mcap"
+    shutil.copy(recorded["bag"], copy)
+    code = cli(["bag", "recover", str(copy), "--out", str(copy)])
+    captured = capsys.readouterr()
+    _one_line_error(code, captured.out, captured.err, "destination other than its source")
+    assert _counts(copy) == _counts(recorded["bag"])  # the source is untouched

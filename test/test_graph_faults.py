@@ -1,0 +1,548 @@
+"""What the graph promises when something goes wrong, shown on short multi-process runs:
+
+- a strut controller SIGKILLed mid-run: the run completes, its corner holds its last command and
+  then goes passive (u = 0), and the report lists the fault intervals;
+- a bad parameter set on a running node is refused with its reason;
+- the plant SIGKILLed: the launcher stops everything and fails the run naming the plant;
+- SIGINT to `suspension-sil run`: every process stops and the bag is complete;
+- the recorder SIGKILLed: the launcher fails the run naming the recorder, the bag reads up to
+  the last flush and `suspension-sil bag recover` rebuilds a complete, indexed file.
+
+Each graph runs in a ROS domain of its own (offsets distinct from test_graph_run.py's) with
+localhost discovery. A test in the same process watches /clock with its own rclpy context to
+time the kills and to call the parameter services. Every process a test started is gone at its
+end (checked in /proc), and the Fast DDS shared-memory files its processes had open and left
+behind in /dev/shm are removed: with ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST rmw_fastrtps sets
+up shared memory itself (FASTDDS_BUILTIN_TRANSPORTS=UDPv4 does not turn it off), so a SIGKILL
+leaves files there.
+"""
+
+import contextlib
+import json
+import os
+import signal
+import subprocess
+import sys
+import threading
+import time
+import warnings
+
+import numpy as np
+import pytest
+
+pytest.importorskip("rclpy")
+
+from mcap.reader import make_reader  # noqa: E402
+
+from metrics.bag import read_messages  # noqa: E402
+from suspension_sil import topics as T  # noqa: E402
+from suspension_sil.cli import main as cli  # noqa: E402
+from suspension_sil.config import ConfigWarning, load_config  # noqa: E402
+from suspension_sil.launch import graph_plan, launch  # noqa: E402
+from suspension_sil.report import build_report  # noqa: E402
+
+KILL_AT = 0.3          # sim time [s] at which a process is killed
+DURATION = 1.0         # sim time of every run [s]
+DT = 1e-3              # control period of the paper preset [s]
+
+
+def _domain(offset):
+    # test_graph_run.py uses offsets 0..2 of the same formula: these never collide with its
+    return 1 + (os.getpid() * 3 + offset) % 101
+
+
+@pytest.fixture(scope="module", autouse=True)
+def graph_environment():
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+        yield
+
+
+# ---------------------------------------------------------------- processes
+
+def _proc_table():
+    """{pid: (ppid, argv)} of every process."""
+    table = {}
+    for d in os.listdir("/proc"):
+        if not d.isdigit():
+            continue
+        try:
+            with open(f"/proc/{d}/stat") as f:
+                ppid = int(f.read().rsplit(")", 1)[1].split()[1])
+            with open(f"/proc/{d}/cmdline", "rb") as f:
+                argv = [a.decode(errors="replace") for a in f.read().split(b"\0") if a]
+        except (OSError, ValueError, IndexError):
+            continue
+        table[int(d)] = (ppid, argv)
+    return table
+
+
+def _descendants(root):
+    """{pid: argv} of the live descendants of `root`."""
+    table = _proc_table()
+    found, frontier = {}, {root}
+    while frontier:
+        frontier = {p for p, (pp, _) in table.items() if pp in frontier and p not in found}
+        found.update({p: table[p][1] for p in frontier})
+    return found
+
+
+def _alive(pid):
+    try:
+        with open(f"/proc/{pid}/stat") as f:
+            return f.read().rsplit(")", 1)[1].split()[0] != "Z"
+    except FileNotFoundError:
+        return False
+
+
+def _shm_files(pid):
+    """/dev/shm files a process has mapped or open."""
+    out = set()
+    try:
+        with open(f"/proc/{pid}/maps") as f:
+            for line in f:
+                i = line.find("/dev/shm/")
+                if i >= 0:
+                    out.add(line[i:].split(" (deleted)")[0].strip())
+        for fd in os.listdir(f"/proc/{pid}/fd"):
+            try:
+                target = os.readlink(f"/proc/{pid}/fd/{fd}")
+            except OSError:
+                continue
+            if target.startswith("/dev/shm/"):
+                out.add(target)
+    except OSError:
+        pass
+    return out
+
+
+def _is_node(argv, module, namespace):
+    return module in argv and f"__ns:={namespace}" in argv
+
+
+class Watch:
+    """Follows the processes this test started (the descendants of the test process: nodes, and
+    `suspension-sil run` with its nodes) on a thread: their argv and the /dev/shm files they and
+    the test's own probe have open. `cleanup()` removes the ones left behind that no live
+    process uses, with their companions (`_el` lock file, `sem.*_mutex`)."""
+
+    def __init__(self):
+        self.root = os.getpid()
+        self.seen = {}
+        self.shm = set()
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._run, daemon=True)
+
+    def _run(self):
+        while not self._stop.is_set():
+            self.scan()
+            self._stop.wait(0.25)
+
+    def scan(self):
+        self.shm |= _shm_files(self.root)
+        for pid, argv in _descendants(self.root).items():
+            self.seen.setdefault(pid, argv)
+            self.shm |= _shm_files(pid)
+
+    def find(self, module, namespace):
+        """PID of the live descendant running `module` in `namespace` (waits up to 30 s)."""
+        end = time.monotonic() + 30
+        while time.monotonic() < end:
+            for pid, argv in _descendants(self.root).items():
+                if _is_node(argv, module, namespace):
+                    return pid
+            time.sleep(0.02)
+        raise AssertionError(f"no process of {module} in {namespace}")
+
+    def kill(self, module, namespace):
+        """SIGKILL one node; returns (pid, wall time of the kill [ns])."""
+        self.scan()
+        pid = self.find(module, namespace)
+        self.shm |= _shm_files(pid)  # what it has open is what a kill leaves behind
+        t = time.time_ns()
+        os.kill(pid, signal.SIGKILL)
+        return pid, t
+
+    def still_alive(self):
+        """(pid, module) of every process seen that is still running."""
+        return [(pid, argv[1:3]) for pid, argv in self.seen.items() if _alive(pid)]
+
+    def cleanup(self):
+        in_use = set()
+        for pid in _proc_table():
+            in_use |= _shm_files(pid)
+        for path in self.shm:
+            if path in in_use or not os.path.basename(path).startswith("fastrtps_"):
+                continue
+            base = os.path.basename(path)
+            base = base[:-3] if base.endswith("_el") else base
+            for name in (base, base + "_el", f"sem.{base}_mutex"):
+                try:
+                    os.remove(os.path.join("/dev/shm", name))
+                except FileNotFoundError:
+                    pass
+
+    def __enter__(self):
+        self._thread.start()
+        return self
+
+    def __exit__(self, *exc):
+        self._stop.set()
+        self._thread.join()
+        self.cleanup()
+
+
+class Probe:
+    """An rclpy node of the test in the graph's domain (own context, no signal handlers):
+    follows /clock and calls parameter services."""
+
+    def __init__(self, domain):
+        import rclpy
+        from rclpy.executors import SingleThreadedExecutor
+        from rclpy.qos import QoSProfile, ReliabilityPolicy
+        from rosgraph_msgs.msg import Clock
+        self.context = rclpy.Context()
+        rclpy.init(context=self.context, domain_id=domain)
+        self.node = rclpy.create_node("fault_probe", context=self.context)
+        self.sim = -1.0
+        self.node.create_subscription(Clock, T.CLOCK, self._on_clock,
+                                      QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT))
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._spin, daemon=True)
+        self._thread.start()
+
+    def _on_clock(self, msg):
+        self.sim = max(self.sim, msg.clock.sec + 1e-9 * msg.clock.nanosec)
+
+    def _spin(self):
+        while not self._stop.is_set() and self.context.ok():
+            self.executor.spin_once(timeout_sec=0.05)
+
+    def wait_sim(self, t, timeout=90.0, proc=None):
+        """Wait until the graph's /clock has passed `t`; returns the sim time seen. Fails early
+        if `proc` (the launcher) ends or the probe is closed."""
+        end = time.monotonic() + timeout
+        while self.sim < t:
+            if time.monotonic() > end or self._stop.is_set():
+                raise AssertionError(f"/clock did not reach {t} s within {timeout} s (at {self.sim})")
+            if proc is not None and proc.poll() is not None:
+                raise AssertionError(f"the launcher ended (code {proc.returncode}) before /clock reached {t} s:\n"
+                                     + proc.stderr.read())
+            time.sleep(0.002)
+        return self.sim
+
+    def set_parameters(self, node, values, timeout=20.0):
+        """SetParameters on `node` (fully qualified name): the list of SetParametersResult."""
+        from rclpy.parameter import Parameter
+        from rclpy.parameter_client import AsyncParameterClient
+        client = AsyncParameterClient(self.node, node)
+        assert client.wait_for_services(timeout_sec=timeout), f"no parameter services of {node}"
+        done = threading.Event()
+        future = client.set_parameters([Parameter(k, value=v) for k, v in values.items()])
+        future.add_done_callback(lambda _: done.set())
+        assert done.wait(timeout), f"no answer from {node}/set_parameters"
+        return future.result().results
+
+    def close(self):
+        import rclpy
+        self._stop.set()
+        self._thread.join()
+        self.executor.shutdown()
+        self.node.destroy_node()
+        rclpy.try_shutdown(context=self.context)
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+
+def _in_thread(fn):
+    """Run fn on a thread; returns a dict that gets 'result' or 'error'."""
+    box = {}
+
+    def target():
+        try:
+            box["result"] = fn()
+        except BaseException as exc:  # noqa: BLE001 - reported by the test
+            box["error"] = exc
+
+    box["thread"] = threading.Thread(target=target, daemon=True)
+    box["thread"].start()
+    return box
+
+
+def _joined(box, timeout=60):
+    box["thread"].join(timeout)
+    if "error" in box:
+        raise box["error"]
+    assert "result" in box, "the helper thread did not finish"
+    return box["result"]
+
+
+def _config(sets=()):
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", ConfigWarning)
+        return load_config("paper", sets=["road_generator.kind=paper", "road_generator.seed=1", *sets])
+
+
+@contextlib.contextmanager
+def _run_cli(out, domain, *extra):
+    """`suspension-sil run` as a subprocess (its own session, like a terminal's job); killed
+    with its session if the test fails before it ends."""
+    cmd = [sys.executable, "-m", "suspension_sil", "run", "--duration", repr(DURATION), "--out", str(out),
+           "--domain-id", str(domain), *extra]
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            start_new_session=True)
+    try:
+        yield proc
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.communicate()
+
+
+def _finish(proc, timeout=90):
+    try:
+        stdout, stderr = proc.communicate(timeout=timeout)
+    except subprocess.TimeoutExpired:
+        os.killpg(proc.pid, signal.SIGKILL)
+        stdout, stderr = proc.communicate()
+        raise AssertionError(f"suspension-sil run did not end within {timeout} s:\n{stderr}") from None
+    return proc.returncode, stdout, stderr
+
+
+def _no_tracebacks(out):
+    """No node died of an exception, on its way out either (its log is its stdout and stderr)."""
+    logs = sorted((out / "logs").glob("*.log"))
+    assert len(logs) >= 8
+    for log in logs:
+        text = log.read_text(errors="replace")
+        assert "Traceback" not in text, f"{log.name}:\n{text[-2000:]}"
+
+
+def _complete(path):
+    """The file has its summary (a truncated one makes the mcap reader raise)."""
+    with open(path, "rb") as f:
+        try:
+            return make_reader(f).get_summary() is not None
+        except Exception:  # noqa: BLE001 - whatever the mcap reader raises on a cut file
+            return False
+
+
+# ---------------------------------------------------------------- a strut controller dies; parameters
+
+@pytest.fixture(scope="module")
+def strut_killed(tmp_path_factory):
+    """A 1 s lockstep run whose /fr strut controller is SIGKILLed at t = 0.3 s, after parameter
+    requests to running nodes. The valve dead zone is zero so that a held command shows in the
+    applied flow; timeouts are short to keep the test fast."""
+    out = tmp_path_factory.mktemp("strut_killed")
+    config = _config(["road_generator.power=1", "valve.dead_zone_left=0", "valve.dead_zone_right=0"])
+    (out / "params.yaml").write_text(config.to_ros_yaml())
+    plan = graph_plan("sliding", DURATION, out / "params.yaml", out / "run.mcap",
+                      extra=[("/plant", ["-p", "command_timeout:=0.1"]),
+                             ("/metrics", ["-p", "finish_timeout:=0.5"])])
+    domain = _domain(10)
+    requests = {
+        "time_constant=-1": ("/fl/strut_controller", {"time_constant": -1.0}),
+        "time_constant=0": ("/fl/strut_controller", {"time_constant": 0.0}),
+        "time_constant=0.5ms": ("/fl/strut_controller", {"time_constant": 5e-4}),
+        "substeps": ("/plant", {"substeps": 8}),
+        "missing_ticks_passive=0": ("/plant", {"missing_ticks_passive": 0}),
+        "live_rate_hz=20": ("/metrics", {"live_rate_hz": 20.0}),
+        "time_constant=0.02": ("/fl/strut_controller", {"time_constant": 0.02}),
+    }
+    with Watch() as watch, Probe(domain) as probe:
+        def params():
+            probe.wait_sim(0.0)
+            answers = {}
+            for key, (node, values) in requests.items():
+                answers[key] = probe.set_parameters(node, values)
+                if key == "live_rate_hz=20":
+                    answers["live_rate_set_ns"] = time.time_ns()
+            return answers
+
+        def kill():
+            sim = probe.wait_sim(KILL_AT)
+            pid, _ = watch.kill("suspension_controller.strut_node", "/fr")
+            return sim, pid
+
+        params_box, kill_box = _in_thread(params), _in_thread(kill)
+        launched = launch(plan, str(out), domain, timeout=120)
+        answers, (kill_sim, pid) = _joined(params_box), _joined(kill_box)
+    report = build_report(out / "run.mcap", config, "sliding", "lockstep", launched["nodes"], DURATION)
+    return {"out": out, "launched": launched, "report": report, "answers": answers, "kill_sim": kill_sim,
+            "pid": pid, "watch": watch}
+
+
+def test_strut_kill_run_completes_and_reports_the_fault(strut_killed):
+    launched, report = strut_killed["launched"], strut_killed["report"]
+    assert launched["dead"] == {"/fr/strut_controller": -signal.SIGKILL}
+    assert not strut_killed["watch"].still_alive()
+    _no_tracebacks(strut_killed["out"])
+    # the bag is complete and reads
+    assert _complete(strut_killed["out"] / "run.mcap")
+    counts = {}
+    for m in read_messages(strut_killed["out"] / "run.mcap"):
+        counts[m.topic] = counts.get(m.topic, 0) + 1
+    n = int(round(DURATION / DT))
+    assert counts["/plant/corners"] == n + 1 and counts["/body/accel"] == n + 1
+    assert counts["/fr/valve_command"] < n + 1 and counts["/fl/valve_command"] == n + 1
+    # nothing dropped; the dead node never said how many commands it sent in all
+    for name, entry in report["topics"].items():
+        if name == "/fr/valve_command":
+            assert entry == {"type": "sensor_msgs/msg/JointState", "expected": None,
+                             "recorded": counts[name]}, entry
+        else:
+            assert entry["expected"] == entry["recorded"] == counts.get(name, 0), (name, entry)
+    # the fault intervals of fr: held for missing_ticks_passive (5) ticks, then passive to the end
+    faults = report["faults"]
+    fr = [f for f in faults if f["corner"] == "fr"]
+    assert [f["kind"] for f in fr] == ["held", "passive"], faults
+    held, passive = fr
+    kill_sim = strut_killed["kill_sim"]
+    assert kill_sim >= KILL_AT
+    assert kill_sim <= held["start"] < kill_sim + 0.1, (kill_sim, held)
+    assert held["end"] == pytest.approx(held["start"] + 4 * DT)
+    assert passive["start"] == pytest.approx(held["end"] + DT)
+    assert passive["end"] == pytest.approx((n - 1) * DT)
+    # Seen once in several runs: for a few seconds after the kill the graph's processes stalled
+    # about 1 s at a time (Fast DDS; the shared-memory port of the killed process), so the live
+    # corners' commands came after command_timeout and were held too. Such an interval starts
+    # after the kill and closes: the corner is back under control before the end
+    for f in faults:
+        if f["corner"] != "fr":
+            assert held["start"] <= f["start"] <= f["end"] < passive["end"], faults
+    assert report["node_status"]["/plant"]["level"] == 1  # a warning: the run had faults
+    # report.json's schema: every fault is {"corner", "kind", "start", "end"}
+    assert all(set(f) == {"corner", "kind", "start", "end"} for f in json.loads(json.dumps(faults)))
+
+
+def test_dead_strut_holds_its_last_command_then_goes_passive(strut_killed):
+    bag = strut_killed["out"] / "run.mcap"
+    held = strut_killed["report"]["faults"][0]
+    m = int(round(held["start"] / DT))                 # first tick without a command from /fr
+    commands = {T.stamp_tick(x.message.header.stamp, int(DT * 1e9)): x.message.velocity[0]
+                for x in read_messages(bag, [T.corner_topic("fr", T.VALVE_COMMAND)])}
+    assert m - 1 <= max(commands) <= m  # (a command the recorder got as the process died, not the plant)
+    last = commands[m - 1]
+    assert last != 0.0
+    applied = strut_killed["report"]["traces"]["valve_flow"][:, 0]   # tick k: flow applied over [k-1, k]
+    # the dead zone is zero and the command far from saturation: applied flow = command
+    assert applied[m] == pytest.approx(last, rel=1e-12)
+    assert np.all(applied[m + 1:m + 6] == last)        # held over ticks m .. m + 4
+    assert np.all(applied[m + 6:] == 0.0)              # passive from tick m + 5 on
+    assert np.any(applied[1:m] != 0.0)
+    # the other corners kept their controllers
+    for i in range(1, 4):
+        assert np.count_nonzero(strut_killed["report"]["traces"]["valve_flow"][m + 6:, i]) > 0
+
+
+def test_bad_parameters_are_refused_with_their_reason(strut_killed):
+    answers = strut_killed["answers"]
+
+    def refused(key, *words):
+        (result,) = answers[key]
+        assert not result.successful, key
+        for w in words:
+            assert w in result.reason, (key, result.reason)
+
+    refused("time_constant=-1", "time_constant", "out of range")           # the descriptor's range
+    refused("time_constant=0", "time_constant", "(0, 1]")                  # open bound: our check
+    refused("time_constant=0.5ms", "time_constant", "control period")      # the law's own check
+    refused("substeps", "substeps", "read-only")
+    refused("missing_ticks_passive=0", "missing_ticks_passive", "out of range")
+    (result,) = answers["time_constant=0.02"]  # a valid value is taken (the law is rebuilt)
+    assert result.successful, result.reason
+
+
+def test_accepted_parameter_takes_effect(strut_killed):
+    (result,) = strut_killed["answers"]["live_rate_hz=20"]
+    assert result.successful, result.reason
+    since = strut_killed["answers"]["live_rate_set_ns"]
+    times = [m.log_time_ns for m in read_messages(strut_killed["out"] / "run.mcap", [T.COMFORT])]
+    after = np.diff([t for t in times if t > since + 0.2e9]) * 1e-9
+    assert after.size >= 3, times
+    assert np.median(after) < 0.1  # 20 Hz, not the 2 Hz it started with
+
+
+# ---------------------------------------------------------------- the plant dies
+
+def test_plant_killed_fails_the_run_naming_it(tmp_path):
+    domain = _domain(11)
+    with Watch() as watch, Probe(domain) as probe:
+        # the passive controller (no body node, one process fewer) and an early kill: quicker
+        with _run_cli(tmp_path, domain, "--controller", "passive") as proc:
+            probe.wait_sim(0.1, proc=proc)
+            watch.kill("suspension_plant.node", "/")
+            code, _, stderr = _finish(proc)
+    assert code != 0
+    assert "node /plant exited with code -9" in stderr, stderr
+    assert len(watch.seen) >= 8
+    assert not watch.still_alive()
+    _no_tracebacks(tmp_path)
+    assert _complete(tmp_path / "run.mcap")  # the recorder was stopped cleanly: its bag is complete
+
+
+# ---------------------------------------------------------------- Ctrl-C
+
+def test_sigint_stops_every_process_and_finishes_the_bag(tmp_path):
+    domain = _domain(12)
+    with Watch() as watch, Probe(domain) as probe:
+        with _run_cli(tmp_path, domain) as proc:
+            probe.wait_sim(KILL_AT, proc=proc)
+            proc.send_signal(signal.SIGINT)
+            code, _, stderr = _finish(proc)
+    assert code == 130, stderr
+    assert "interrupted" in stderr and "run.mcap" in stderr
+    assert len(watch.seen) >= 9
+    assert not watch.still_alive()
+    _no_tracebacks(tmp_path)
+    assert _complete(tmp_path / "run.mcap")
+    counts = {}
+    for m in read_messages(tmp_path / "run.mcap"):
+        counts[m.topic] = counts.get(m.topic, 0) + 1
+    assert 0.3 / DT <= counts["/clock"] < DURATION / DT + 1
+
+
+# ---------------------------------------------------------------- the recorder dies
+
+def test_recorder_killed_bag_reads_and_recovers(tmp_path, capsys):
+    domain = _domain(13)
+    bag = tmp_path / "run.mcap"
+    with Watch() as watch, Probe(domain) as probe:
+        with _run_cli(tmp_path, domain) as proc:
+            probe.wait_sim(KILL_AT, proc=proc)
+            _, killed_ns = watch.kill("metrics.node", "/")
+            code, _, stderr = _finish(proc)
+    assert code != 0
+    assert "node /metrics exited with code -9" in stderr, stderr
+    assert not watch.still_alive()
+    _no_tracebacks(tmp_path)
+    assert not _complete(bag)
+    counts, last = {}, 0
+    for m in read_messages(bag, allow_truncated=True):
+        counts[m.topic] = counts.get(m.topic, 0) + 1
+        last = max(last, m.log_time_ns)
+    assert counts.get("/clock", 0) > 0
+    assert killed_ns - 0.5e9 <= last <= killed_ns, (killed_ns - last) * 1e-9
+    # recover: a complete, indexed file with exactly what the truncated read gave
+    assert cli(["bag", "info", str(bag)]) == 0
+    assert f"TRUNCATED; run `suspension-sil bag recover {bag}`" in capsys.readouterr().out
+    assert cli(["bag", "recover", str(bag)]) == 0
+    fixed = tmp_path / "run.recovered.mcap"
+    assert str(fixed) in capsys.readouterr().out
+    with open(fixed, "rb") as f:
+        summary = make_reader(f).get_summary()
+    assert summary is not None and summary.chunk_indexes
+    assert all(ci.message_index_offsets for ci in summary.chunk_indexes)
+    recovered = {summary.channels[c].topic: k for c, k in summary.statistics.channel_message_counts.items() if k}
+    assert recovered == counts
+    again = {}
+    for m in read_messages(fixed):
+        again[m.topic] = again.get(m.topic, 0) + 1
+    assert again == counts
