@@ -119,11 +119,13 @@ def test_info_shows_the_stored_metadata(recorded, capsys):
     assert meta["command_line"].startswith("suspension-sil run --composed --duration 1.0")
     assert meta["controller"] == "sliding" and meta["mode"] == "lockstep"
     assert "ROS Distro:        jazzy" in out
-    # the text shows the parameter YAML's first 100 characters and its size; --json has all of it
+    # the text shows the whole parameter set, indented under its key, as --json stores it
     assert cli(["bag", "info", "--json", str(recorded["bag"])]) == 0
     stored = json.loads(capsys.readouterr().out)["metadata"]["suspension_sil"]["parameters"]
-    assert meta["parameters"].endswith(f"... ({len(stored)} chars)")
+    assert "suspension_sil: parameters =\n" in out
     assert "ros__parameters" in stored and "control_rate_hz: 1000" in stored
+    shown = out.split("suspension_sil: parameters =\n", 1)[1].splitlines()
+    assert [line.strip() for line in shown[:len(stored.splitlines())]] == [line.strip() for line in stored.splitlines()]
 
 
 def test_info_on_a_cut_bag_says_truncated_and_hints_recover(recorded, capsys, tmp_path):

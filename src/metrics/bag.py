@@ -213,8 +213,16 @@ def format_bag_info(info):
         topic_lines.append(f"Topic: {name} | Type: {t['type']} | Count: {t['count']} | Rate: {rate} | "
                            f"Serialization Format: {t['serialization_format']}")
     lines += _block("Topic information: ", topic_lines or ["-"])
-    meta_lines = [f"{name}: {key} = {_shorten(value)}" for name, record in info["metadata"].items()
-                  if name != ROSBAG2_METADATA_NAME for key, value in record.items()]
+    meta_lines = []
+    for name, record in info["metadata"].items():
+        if name == ROSBAG2_METADATA_NAME:
+            continue
+        for key, value in record.items():
+            if "\n" in value:  # a document (the parameter set): whole, indented, so it can be read
+                meta_lines.append(f"{name}: {key} =")
+                meta_lines += ["    " + line for line in value.rstrip("\n").split("\n")]
+            else:
+                meta_lines.append(f"{name}: {key} = {_shorten(value)}")
     lines += _block("Metadata: ", meta_lines or ["-"])
     return "\n".join(lines)
 

@@ -85,3 +85,25 @@ class LawSwap:
         if self.pending is not None:
             law, self.pending = self.pending, None
         return law
+
+
+class TickPairs:
+    """A controller node's two inputs per tick (e.g. odometry and acceleration), held until the
+    tick has both (or only the first, when the second is not `needed`), released in tick order."""
+
+    def __init__(self, needed=True):
+        self.needed = needed
+        self.pending = {}
+
+    def put(self, tick, slot, msg):
+        self.pending.setdefault(tick, [None, None])[slot] = msg
+
+    def complete(self):
+        """(tick, first, second) of every complete tick, oldest first, each once."""
+        for k in sorted(self.pending):
+            first, second = self.pending[k]
+            if first is None or (self.needed and second is None):
+                continue
+            del self.pending[k]
+            yield k, first, second
+

@@ -7,7 +7,7 @@ from suspension_sil import topics as T
 from suspension_sil.rosnode import GraphNode, LocalParam, main_for
 
 from . import registry
-from ._node_settings import LawSwap, build_law, chosen_controller, setting_params
+from ._node_settings import LawSwap, TickPairs, build_law, chosen_controller, setting_params
 from .settings import BODY_SECTION
 
 
@@ -45,7 +45,7 @@ def _node_class():
                 self.pubs.append((self.create_publisher(JointState, name, qos), T.subscriber_count(name, graph), name))
             self.create_subscription(Odometry, "/body/odom", lambda m: self.on_input(0, m), qos)
             self.create_subscription(AccelStamped, "/body/accel", lambda m: self.on_input(1, m), qos)
-            self.pending = {}
+            self.inputs = TickPairs()
             self.ready = False
             self._gate = self.create_timer(0.01, self.check_ready, clock=self.steady)
             self._out = [JointState(name=["strut"]) for _ in T.CORNERS]
@@ -60,18 +60,13 @@ def _node_class():
                 self.process()
 
         def on_input(self, slot, msg):
-            k = self.msgs.tick(msg)
-            self.pending.setdefault(k, [None, None])[slot] = msg
+            self.inputs.put(self.msgs.tick(msg), slot, msg)
             self.process()
 
         def process(self):
             if not self.ready:
                 return
-            for k in sorted(self.pending):
-                odom, accel = self.pending[k]
-                if odom is None or accel is None:
-                    continue
-                del self.pending[k]
+            for k, odom, accel in self.inputs.complete():
                 self.law = self.swap.take(self.law)
                 force, rate = self.law.step(T.body_measurement(odom, accel))
                 for i, (pub, _, name) in enumerate(self.pubs):

@@ -9,7 +9,7 @@ from suspension_sil import topics as T
 from suspension_sil.rosnode import GraphNode, LocalParam, main_for
 
 from . import registry
-from ._node_settings import LawSwap, build_law, chosen_controller, setting_params
+from ._node_settings import LawSwap, TickPairs, build_law, chosen_controller, setting_params
 from .settings import STRUT_SECTION
 
 
@@ -49,7 +49,7 @@ def _node_class():
             if self.has_request:
                 self.create_subscription(JointState, T.corner_topic(self.corner, T.REQUESTED_FORCE),
                                          lambda m: self.on_input(1, m), qos)
-            self.pending = {}
+            self.inputs = TickPairs(needed=self.has_request)
             self.ready = False
             self._gate = self.create_timer(0.01, self.check_ready, clock=self.steady)
             self._out = JointState(name=["valve"])
@@ -64,18 +64,13 @@ def _node_class():
                 self.process()
 
         def on_input(self, slot, msg):
-            k = self.msgs.tick(msg)
-            self.pending.setdefault(k, [None, None])[slot] = msg
+            self.inputs.put(self.msgs.tick(msg), slot, msg)
             self.process()
 
         def process(self):
             if not self.ready:
                 return
-            for k in sorted(self.pending):
-                state, request = self.pending[k]
-                if state is None or (self.has_request and request is None):
-                    continue
-                del self.pending[k]
+            for k, state, request in self.inputs.complete():
                 strut = T.strut_measurement(state, self.index)
                 force, rate = T.requested(request) if self.has_request else (None, None)
                 self.law = self.swap.take(self.law)
