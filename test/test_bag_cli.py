@@ -18,8 +18,8 @@ import pytest
 
 pytest.importorskip("rclpy")
 
-from mcap.reader import make_reader  # noqa: E402
 
+from conftest import recovered_bag_counts  # noqa: E402
 from metrics.bag import read_messages  # noqa: E402
 from suspension_sil import topics as T  # noqa: E402
 from suspension_sil.cli import main as cli  # noqa: E402
@@ -143,11 +143,7 @@ def test_info_on_a_cut_bag_says_truncated_and_hints_recover(recorded, capsys, tm
     assert cli(["bag", "recover", str(cut)]) == 0
     fixed = tmp_path / "cut.recovered.mcap"
     assert str(fixed) in capsys.readouterr().out
-    with open(fixed, "rb") as f:
-        summary = make_reader(f).get_summary()
-    assert summary is not None and summary.chunk_indexes
-    assert {summary.channels[c].topic: k for c, k in summary.statistics.channel_message_counts.items() if k} == counts
-    assert _counts(fixed) == counts
+    assert recovered_bag_counts(fixed) == counts
     code, out, _ = _info(capsys, fixed)
     assert code == 0 and "TRUNCATED" not in out
 

@@ -34,6 +34,7 @@ pytest.importorskip("rclpy")
 
 from mcap.reader import make_reader  # noqa: E402
 
+from conftest import recovered_bag_counts  # noqa: E402
 from metrics.bag import read_messages  # noqa: E402
 from suspension_sil import topics as T  # noqa: E402
 from suspension_sil.cli import main as cli  # noqa: E402
@@ -536,13 +537,4 @@ def test_recorder_killed_bag_reads_and_recovers(tmp_path, capsys):
     assert cli(["bag", "recover", str(bag)]) == 0
     fixed = tmp_path / "run.recovered.mcap"
     assert str(fixed) in capsys.readouterr().out
-    with open(fixed, "rb") as f:
-        summary = make_reader(f).get_summary()
-    assert summary is not None and summary.chunk_indexes
-    assert all(ci.message_index_offsets for ci in summary.chunk_indexes)
-    recovered = {summary.channels[c].topic: k for c, k in summary.statistics.channel_message_counts.items() if k}
-    assert recovered == counts
-    again = {}
-    for m in read_messages(fixed):
-        again[m.topic] = again.get(m.topic, 0) + 1
-    assert again == counts
+    assert recovered_bag_counts(fixed) == counts

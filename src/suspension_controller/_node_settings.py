@@ -9,7 +9,7 @@ passed through to the controller's own model.
 from suspension_sil.rosnode import LocalParam
 
 from . import registry
-from .settings import MODEL_PREFIX, controller_model
+from .settings import controller_model, own_settings
 
 
 def chosen_controller(node, who):
@@ -51,7 +51,7 @@ def build_law(node, section, make, changes=None):
     spec = registry.get(node.param("controller"))
     given = dict(node.config.nodes.get(section, {}))
     model = controller_model(node.config.shared, given)
-    settings = {k: v for k, v in given.items() if not k.startswith(MODEL_PREFIX)}
+    settings = own_settings(given)
     for s in spec.settings_table(section):
         settings[s.key] = node.param(s.key)
     settings.update(changes or {})
@@ -106,4 +106,29 @@ class TickPairs:
                 continue
             del self.pending[k]
             yield k, first, second
+
+
+class ControllerPlumbing:
+    """What the body and strut nodes share around their law: runtime setting changes through
+    `self.swap`, per-tick input pairing through `self.inputs`, and holding every tick back until
+    `publishers_matched()` says the subscribers of its outputs are there (then `process()`)."""
+
+    def start_inputs(self, needed=True):
+        self.inputs = TickPairs(needed)
+        self.ready = False
+        self._gate = self.create_timer(0.01, self.check_ready, clock=self.steady)
+
+    def check_parameter_change(self, changes):
+        return self.swap.check(changes)
+
+    def check_ready(self):
+        if self.publishers_matched():
+            self.ready = True
+            self._gate.cancel()
+            self.process()
+
+    def on_input(self, slot, msg):
+        self.inputs.put(self.msgs.tick(msg), slot, msg)
+        if self.ready:
+            self.process()
 

@@ -7,7 +7,7 @@ from suspension_sil import topics as T
 from suspension_sil.rosnode import GraphNode, LocalParam, main_for
 
 from . import registry
-from ._node_settings import LawSwap, TickPairs, build_law, chosen_controller, setting_params
+from ._node_settings import ControllerPlumbing, LawSwap, build_law, chosen_controller, setting_params
 from .settings import BODY_SECTION
 
 
@@ -16,7 +16,7 @@ def _node_class():
     from nav_msgs.msg import Odometry
     from sensor_msgs.msg import JointState
 
-    class BodyController(GraphNode()):
+    class BodyController(ControllerPlumbing, GraphNode()):
         SECTION = BODY_SECTION
 
         def extra_parameters(self, config):
@@ -45,27 +45,13 @@ def _node_class():
                 self.pubs.append((self.create_publisher(JointState, name, qos), T.subscriber_count(name, graph), name))
             self.create_subscription(Odometry, "/body/odom", lambda m: self.on_input(0, m), qos)
             self.create_subscription(AccelStamped, "/body/accel", lambda m: self.on_input(1, m), qos)
-            self.inputs = TickPairs()
-            self.ready = False
-            self._gate = self.create_timer(0.01, self.check_ready, clock=self.steady)
+            self.start_inputs()
             self._out = [JointState(name=["strut"]) for _ in T.CORNERS]
 
-        def check_parameter_change(self, changes):
-            return self.swap.check(changes)
-
-        def check_ready(self):
-            if self.matched([(p, n) for p, n, _ in self.pubs]):
-                self.ready = True
-                self._gate.cancel()
-                self.process()
-
-        def on_input(self, slot, msg):
-            self.inputs.put(self.msgs.tick(msg), slot, msg)
-            self.process()
+        def publishers_matched(self):
+            return self.matched([(p, n) for p, n, _ in self.pubs])
 
         def process(self):
-            if not self.ready:
-                return
             for k, odom, accel in self.inputs.complete():
                 self.law = self.swap.take(self.law)
                 force, rate = self.law.step(T.body_measurement(odom, accel))

@@ -98,3 +98,9 @@ def controller_model(shared, section):
                 raise KeyError(f"{key!r} overrides {target!r}, which is not a shared configuration key")
             model[target] = value
     return model
+
+
+def own_settings(section):
+    """The law settings of a flat controller section: everything but the ``model.*`` overrides."""
+    return {k: v for k, v in (section or {}).items() if not k.startswith(MODEL_PREFIX)}
+

@@ -9,14 +9,14 @@ from suspension_sil import topics as T
 from suspension_sil.rosnode import GraphNode, LocalParam, main_for
 
 from . import registry
-from ._node_settings import LawSwap, TickPairs, build_law, chosen_controller, setting_params
+from ._node_settings import ControllerPlumbing, LawSwap, build_law, chosen_controller, setting_params
 from .settings import STRUT_SECTION
 
 
 def _node_class():
     from sensor_msgs.msg import JointState
 
-    class StrutController(GraphNode()):
+    class StrutController(ControllerPlumbing, GraphNode()):
         SECTION = STRUT_SECTION
 
         def extra_parameters(self, config):
@@ -49,27 +49,13 @@ def _node_class():
             if self.has_request:
                 self.create_subscription(JointState, T.corner_topic(self.corner, T.REQUESTED_FORCE),
                                          lambda m: self.on_input(1, m), qos)
-            self.inputs = TickPairs(needed=self.has_request)
-            self.ready = False
-            self._gate = self.create_timer(0.01, self.check_ready, clock=self.steady)
+            self.start_inputs(needed=self.has_request)
             self._out = JointState(name=["valve"])
 
-        def check_parameter_change(self, changes):
-            return self.swap.check(changes)
-
-        def check_ready(self):
-            if self.matched([(self.pub, self.wanted)]):
-                self.ready = True
-                self._gate.cancel()
-                self.process()
-
-        def on_input(self, slot, msg):
-            self.inputs.put(self.msgs.tick(msg), slot, msg)
-            self.process()
+        def publishers_matched(self):
+            return self.matched([(self.pub, self.wanted)])
 
         def process(self):
-            if not self.ready:
-                return
             for k, state, request in self.inputs.complete():
                 strut = T.strut_measurement(state, self.index)
                 force, rate = T.requested(request) if self.has_request else (None, None)

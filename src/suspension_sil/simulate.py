@@ -14,7 +14,7 @@ from scipy.optimize import root
 
 from metrics.comfort import Trace, compute_metrics
 from suspension_controller import registry
-from suspension_controller.settings import BODY_SECTION, STRUT_SECTION, controller_model
+from suspension_controller.settings import BODY_SECTION, STRUT_SECTION, controller_model, own_settings
 from suspension_controller.signals import BodyMeasurement, StrutMeasurement
 from suspension_plant import equilibrium, model as m, parameters as P
 from suspension_plant.geometry import cylinder_kinematics, design_length, mount_height
@@ -47,19 +47,15 @@ class ControllerSet:
         body_section = config.nodes.get(BODY_SECTION, {})
         strut_section = config.nodes.get(STRUT_SECTION, {})
         body = spec.make_body_law(controller_model(config.shared, body_section),
-                                  _own_settings(body_section), period)
+                                  own_settings(body_section), period)
         strut = spec.make_strut_law(controller_model(config.shared, strut_section),
-                                    _own_settings(strut_section), period)
+                                    own_settings(strut_section), period)
         return cls(name, body, strut)
 
     def step(self, y):
         """Valve commands (B, 4) [m^3/s] for the plant outputs y (B, N_OUT) of this tick."""
         request = (None, None) if self.body is None else self.body.step(BodyMeasurement.from_outputs(y))
         return self.strut.step(StrutMeasurement.from_outputs(y), *request)
-
-
-def _own_settings(section):
-    return {k: v for k, v in section.items() if not k.startswith("model.")}
 
 
 def closed_loop_equilibrium(config, controller, road=None):
@@ -76,8 +72,8 @@ def closed_loop_equilibrium(config, controller, road=None):
     body_model = controller_model(config.shared, body_section)
 
     def rest(pose, strokes):
-        return spec.rest_forces(pose, strokes, body_model, _own_settings(body_section),
-                                _own_settings(strut_section), strut_model=model)
+        return spec.rest_forces(pose, strokes, body_model, own_settings(body_section),
+                                own_settings(strut_section), strut_model=model)
 
     road = np.zeros(4) if road is None else np.asarray(road, dtype=float)
     if rest(np.zeros(3), np.zeros(4)) is None:
