@@ -1,5 +1,9 @@
 """Shared fixtures: the presets as parameter vectors and their static states."""
 
+import json
+import os
+import subprocess
+import sys
 import warnings
 
 import numpy as np
@@ -48,3 +52,40 @@ def recovered_bag_counts(path):
     assert read == stated
     return read
 
+
+
+def domain(offset):
+    """A ROS domain id of this test session's own. Offsets: test_graph_run 0..2, test_graph_faults
+    10..13, recorded 20, test_replay 30..33, test_road_from 40."""
+    return 1 + (os.getpid() * 3 + offset) % 101
+
+
+def processes_mentioning(text):
+    found = []
+    for d in os.listdir("/proc"):
+        try:
+            with open(f"/proc/{d}/cmdline", "rb") as f:
+                if text.encode() in f.read():
+                    found.append(int(d))
+        except (OSError, ValueError):
+            continue
+    return found
+
+
+RECORDED_DURATION = 1.0
+
+
+@pytest.fixture(scope="session")
+def recorded(tmp_path_factory):
+    """One 1 s composed run (`suspension-sil run --composed`, sliding, paper preset and road, seed 1)
+    in a domain of its own, shared by every test of a recorded bag: {"out", "bag", "report"}."""
+    pytest.importorskip("rclpy")
+    out = tmp_path_factory.mktemp("recorded")
+    env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+    proc = subprocess.run([sys.executable, "-m", "suspension_sil", "run", "--composed", "--duration",
+                           repr(RECORDED_DURATION), "--out", str(out), "--domain-id", str(domain(20)), "--json"],
+                          env=env, capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0, proc.stderr
+    assert not processes_mentioning(str(out))  # the composed process is gone too
+    report = json.loads((out / "report.json").read_text())
+    return {"out": out, "bag": out / "run.mcap", "report": report}

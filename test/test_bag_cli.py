@@ -1,13 +1,12 @@
 """`suspension-sil bag info` and `bag recover` on a recorded run, on cut and damaged copies of it,
 and on files that are not bags.
 
-The recording is a 1 s composed run (`suspension-sil run --composed`) in a ROS domain of its own
-with localhost discovery; the bag commands run in-process through `cli.main` (one real
+The recording is conftest's `recorded` run (1 s, `suspension-sil run --composed`, shared by the
+tests of recorded bags); the bag commands run in-process through `cli.main` (one real
 subprocess checks the exit status and the one-line error).
 """
 
 import json
-import os
 import shutil
 import struct
 import subprocess
@@ -19,42 +18,10 @@ import pytest
 pytest.importorskip("rclpy")
 
 
-from conftest import recovered_bag_counts  # noqa: E402
+from conftest import RECORDED_DURATION as DURATION, recovered_bag_counts  # noqa: E402
 from metrics.bag import read_messages  # noqa: E402
 from suspension_sil import topics as T  # noqa: E402
 from suspension_sil.cli import main as cli  # noqa: E402
-
-DURATION = 1.0
-
-
-def _domain(offset):
-    # test_graph_run.py uses offsets 0..2 and test_graph_faults.py 10..13 of the same formula
-    return 1 + (os.getpid() * 3 + offset) % 101
-
-
-def _processes_mentioning(text):
-    found = []
-    for d in os.listdir("/proc"):
-        try:
-            with open(f"/proc/{d}/cmdline", "rb") as f:
-                if text.encode() in f.read():
-                    found.append(int(d))
-        except (OSError, ValueError):
-            continue
-    return found
-
-
-@pytest.fixture(scope="module")
-def recorded(tmp_path_factory):
-    out = tmp_path_factory.mktemp("recorded")
-    env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
-    proc = subprocess.run([sys.executable, "-m", "suspension_sil", "run", "--composed", "--duration", repr(DURATION),
-                           "--out", str(out), "--domain-id", str(_domain(20)), "--json"],
-                          env=env, capture_output=True, text=True, timeout=120)
-    assert proc.returncode == 0, proc.stderr
-    assert not _processes_mentioning(str(out))  # the composed process is gone too
-    report = json.loads((out / "report.json").read_text())
-    return {"out": out, "bag": out / "run.mcap", "report": report}
 
 
 def _info(capsys, *args):
@@ -167,8 +134,15 @@ def test_info_on_a_missing_file_is_one_line_and_fails(tmp_path):
 def test_info_on_files_that_are_not_bags(recorded, capsys, tmp_path):
     _one_line_error(*_info(capsys, recorded["out"] / "params.yaml"), "not an MCAP file")
     _one_line_error(*_info(capsys, recorded["out"] / "report.png"), "not an MCAP file")
-    _one_line_error(*_info(capsys, recorded["out"]), "is a directory", "run.mcap")
     _one_line_error(*_info(capsys, tmp_path / "nothing.mcap"), "not found")
+    empty = tmp_path / "empty_folder"
+    empty.mkdir()
+    _one_line_error(*_info(capsys, empty), "directory without .mcap files")
+
+
+def test_info_on_a_bag_folder_reads_its_one_file(recorded, capsys):
+    code, out, _ = _info(capsys, recorded["out"])  # a folder, as rosbag2 lays a bag out
+    assert code == 0 and "Files:             run.mcap" in out
 
 
 def test_info_on_a_damaged_summary_is_one_line_and_hints_recover(recorded, capsys, tmp_path):

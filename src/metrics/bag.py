@@ -31,12 +31,16 @@ from .bag_read import (
     TopicNotInBagError,
     TruncatedBagError,
     UnknownMessageTypeError,
+    UnsupportedEncodingError,
     _Contents,
     _open_bag,
+    bag_files,
     message_class,
     read_messages,
     read_metadata,
     read_raw,
+    single_file,
+    topic_metadata,
 )
 from .bag_write import (
     OWN_METADATA_NAME,
@@ -50,8 +54,9 @@ from .bag_write import (
 __all__ = [
     "BagError", "BagMessage", "BagNotFoundError", "BagWriter", "MessageDefinitionNotFoundError",
     "NotAnMcapError", "OWN_METADATA_NAME", "ROSBAG2_METADATA_NAME", "RawBagMessage", "TopicNotInBagError",
-    "TruncatedBagError", "UnknownMessageTypeError", "bag_info", "format_bag_info", "message_class",
-    "message_definition", "read_messages", "read_metadata", "read_raw", "recover", "type_hash",
+    "TruncatedBagError", "UnknownMessageTypeError", "UnsupportedEncodingError", "bag_files", "bag_info",
+    "format_bag_info", "message_class", "message_definition", "read_messages", "read_metadata", "read_raw",
+    "recover", "topic_metadata", "type_hash",
 ]
 
 _MESSAGE_INDEX_HEAD = 1 + 8 + 2 + 4  # opcode, record length, channel id, records length
@@ -118,8 +123,9 @@ def _read_header(path):
 def bag_info(path, allow_truncated=False):
     """Summary of a bag as a dict: size, completeness, profile, ROS distro, message count,
     start/end/duration [ns], per topic (sorted) type, count, rate [Hz], first/last log time [ns],
-    serialization format, and the metadata records ({name: {key: value}})."""
-    path = os.fspath(path)
+    serialization format, and the metadata records ({name: {key: value}}). `path` may be a bag
+    folder holding one .mcap file (rosbag2's layout)."""
+    path = single_file(path)
     with _Contents(path, allow_truncated) as bag:
         stats = _topic_stats_from_indexes(bag)
         if stats is None:

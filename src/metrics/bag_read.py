@@ -13,6 +13,8 @@ import os
 import struct
 from typing import Any, NamedTuple
 
+import yaml
+
 from mcap.opcode import Opcode
 from mcap.reader import make_reader
 from mcap.records import Channel, Chunk, Message, Metadata, Schema
@@ -46,6 +48,10 @@ class TopicNotInBagError(BagError, LookupError):
     pass
 
 
+class UnsupportedEncodingError(BagError, ValueError):
+    """A topic's messages are not CDR (e.g. a ROS 1 or JSON recording)."""
+
+
 class BagMessage(NamedTuple):
     topic: str
     type_name: str
@@ -65,13 +71,39 @@ class RawBagMessage(NamedTuple):
 # ---------------------------------------------------------------- file checks
 
 
+def bag_files(path):
+    """The .mcap files of a bag: the file itself, or for a rosbag2 bag folder the files its
+    metadata.yaml lists (`relative_file_paths`, in recording order), else its .mcap files sorted."""
+    path = os.fspath(path)
+    if not os.path.isdir(path):
+        return [path]
+    listed = []
+    metadata = os.path.join(path, "metadata.yaml")
+    if os.path.isfile(metadata):
+        try:
+            with open(metadata, encoding="utf-8") as f:
+                info = (yaml.safe_load(f) or {}).get("rosbag2_bagfile_information", {})
+            listed = [os.path.join(path, p) for p in info.get("relative_file_paths", []) if p.endswith(".mcap")]
+        except (yaml.YAMLError, AttributeError):
+            raise NotAnMcapError(f"{metadata} is not a readable rosbag2 metadata file") from None
+    files = listed or sorted(os.path.join(path, n) for n in os.listdir(path) if n.endswith(".mcap"))
+    if not files:
+        raise BagNotFoundError(f"{path} is a directory without .mcap files (not a rosbag2 MCAP bag)")
+    return files
+
+
+def single_file(path):
+    """The one .mcap file of `path` (a file, or a bag folder holding one), for what reads one file."""
+    files = bag_files(path)
+    if len(files) > 1:
+        raise BagError(f"{os.fspath(path)} is a split bag of {len(files)} files; give one of them: "
+                       + ", ".join(os.path.basename(f) for f in files))
+    return files[0]
+
+
 def _open_bag(path):
     """Open `path` for reading; returns (file, complete) where complete means a footer is there."""
-    path = os.fspath(path)
-    if os.path.isdir(path):
-        inside = sorted(n for n in os.listdir(path) if n.endswith(".mcap"))
-        raise BagNotFoundError(f"{path} is a directory; give the .mcap file itself"
-                               + (f" (it holds {', '.join(inside)})" if inside else ""))
+    path = single_file(path)
     if not os.path.isfile(path):
         raise BagNotFoundError(f"bag file not found: {path}")
     f = open(path, "rb")
@@ -192,6 +224,8 @@ def scan_messages(f):
 
 def message_class(type_name, topic=None):
     """The rclpy message class for 'pkg/msg/Type' (or 'pkg/Type')."""
+    if not type_name:
+        raise UnknownMessageTypeError(f"topic {topic} has no schema in the bag: its message type is unknown")
     parts = type_name.split("/")
     if len(parts) == 2:
         parts.insert(1, "msg")
@@ -218,7 +252,7 @@ class _Contents:
     """What a reader needs from a file, taken from its summary or, for a truncated file, a scan."""
 
     def __init__(self, path, allow_truncated):
-        self.path = os.fspath(path)
+        self.path = single_file(path)
         self._f, self.complete = _open_bag(self.path)
         try:
             self._load(allow_truncated)
@@ -248,16 +282,18 @@ class _Contents:
         return {c.topic: self.type_of(c) for c in self.channels.values()}
 
     def select(self, topics):
-        """Channels of the requested topics (all when None), failing on any the bag lacks."""
+        """Channels of the requested topics (all when None); `_opened` checks that they exist."""
         if topics is None:
             return list(self.channels.values())
-        wanted = [topics] if isinstance(topics, str) else list(topics)
-        present = self.topics()
-        missing = [t for t in wanted if t not in present]
-        if missing:
-            listing = ", ".join(sorted(present)) or "no topics"
-            raise TopicNotInBagError(f"topic(s) {', '.join(missing)} not in {self.path}; it has: {listing}")
-        return [c for c in self.channels.values() if c.topic in wanted]
+        return [c for c in self.channels.values() if c.topic in topics]
+
+    def check_cdr(self, channels):
+        """Refuse channels whose messages are not CDR: nothing here can decode or publish them."""
+        for c in channels:
+            if c.message_encoding != "cdr":
+                raise UnsupportedEncodingError(
+                    f"topic {c.topic} in {self.path} is encoded as {c.message_encoding!r}; only ROS 2 "
+                    "CDR (rosbag2's MCAP storage) is read")
 
     def messages(self, channels):
         """(channel, mcap Message) in log-time order for a complete file, file order otherwise."""
@@ -285,31 +321,54 @@ class _Contents:
         self.close()
 
 
-def _stream(bag, channels, convert):
-    """Yield converted messages, closing the file when the caller stops."""
+def _opened(path, topics, allow_truncated, resolve):
+    """[(file contents, selected channels, resolve(contents, channels))] for each file of a bag,
+    all opened and checked before the first message is read, so a bad file, a topic the bag lacks
+    or a type nothing here knows fails the call itself."""
+    bags = []
     try:
-        for channel, message in bag.messages(channels):
-            yield convert(channel, message)
+        for f in bag_files(path):
+            bags.append(_Contents(f, allow_truncated))
+        wanted = None if topics is None else ([topics] if isinstance(topics, str) else list(topics))
+        present = set().union(*(b.topics() for b in bags))
+        missing = [t for t in wanted or () if t not in present]
+        if missing:
+            listing = ", ".join(sorted(present)) or "no topics"
+            raise TopicNotInBagError(f"topic(s) {', '.join(missing)} not in {os.fspath(path)}; it has: {listing}")
+        opened = []
+        for bag in bags:
+            channels = bag.select(wanted)
+            bag.check_cdr(channels)
+            opened.append((bag, channels, resolve(bag, channels)))
+        return opened
+    except BaseException:
+        for bag in bags:
+            bag.close()
+        raise
+
+
+def _stream(opened, convert):
+    """Yield converted messages file after file, closing each file when done or when the caller stops."""
+    try:
+        for bag, channels, extra in opened:
+            for channel, message in bag.messages(channels):
+                yield convert(bag, channel, message, extra)
+            bag.close()
     finally:
-        bag.close()
+        for bag, _, _ in opened:
+            bag.close()
 
 
 def read_raw(path, topics=None, allow_truncated=False):
     """Iterator of RawBagMessage(topic, type_name, data, log_time_ns, publish_time_ns), data being
-    the CDR bytes as recorded. Opening errors (missing, not MCAP, truncated, unknown topic) are
-    raised by this call, not at the first message."""
-    bag = _Contents(path, allow_truncated)
-    try:
-        channels = bag.select(topics)
-    except BaseException:
-        bag.close()
-        raise
+    the CDR bytes as recorded. Opening errors (missing, not MCAP, truncated, unknown topic, not
+    CDR) are raised by this call, not at the first message. `path` may be a rosbag2 bag folder."""
 
-    def convert(channel, message):
+    def convert(bag, channel, message, _):
         return RawBagMessage(channel.topic, bag.type_of(channel), message.data, message.log_time,
                              message.publish_time)
 
-    return _stream(bag, channels, convert)
+    return _stream(_opened(path, topics, allow_truncated, lambda *_: None), convert)
 
 
 def read_messages(path, topics=None, allow_truncated=False):
@@ -319,36 +378,50 @@ def read_messages(path, topics=None, allow_truncated=False):
     unknown type fails before any message is read."""
     from rclpy.serialization import deserialize_message  # the writer side must not need rclpy
 
-    bag = _Contents(path, allow_truncated)
-    try:
-        channels = bag.select(topics)
-        classes = {c.id: message_class(bag.type_of(c), c.topic) for c in channels}
-    except BaseException:
-        bag.close()
-        raise
+    def classes(bag, channels):
+        return {c.id: message_class(bag.type_of(c), c.topic) for c in channels}
 
-    def convert(channel, message):
+    def convert(bag, channel, message, cls):
         try:
-            decoded = deserialize_message(message.data, classes[channel.id])
+            decoded = deserialize_message(message.data, cls[channel.id])
         except Exception as exc:  # rclpy raises bare exceptions: say which message failed
             raise BagError(f"cannot deserialise a {bag.type_of(channel)} on {channel.topic} logged at "
                            f"{message.log_time} ns in {bag.path}: {exc}") from exc
         return BagMessage(channel.topic, bag.type_of(channel), decoded, message.log_time, message.publish_time)
 
-    return _stream(bag, channels, convert)
+    return _stream(_opened(path, topics, allow_truncated, classes), convert)
+
+
+def topic_metadata(path, allow_truncated=False):
+    """{topic: {"type", "serialization_format", "offered_qos_profiles": [dict, ...]}} over every
+    file of a bag, from the channels' metadata (what rosbag2 play reads to re-create publishers)."""
+    topics = {}
+    for f in bag_files(path):
+        with _Contents(f, allow_truncated) as bag:
+            for c in bag.channels.values():
+                try:
+                    qos = yaml.safe_load(c.metadata.get("offered_qos_profiles", "")) or []
+                except yaml.YAMLError:
+                    qos = []
+                topics.setdefault(c.topic, {"type": bag.type_of(c), "serialization_format": c.message_encoding,
+                                            "offered_qos_profiles": qos if isinstance(qos, list) else []})
+    return topics
 
 
 def read_metadata(path, allow_truncated=False):
-    """Metadata records as {name: {key: value}}; records sharing a name merge in file order."""
-    with _Contents(path, allow_truncated) as bag:
-        merged = {}
-        for record in bag.metadata_records():
-            merged.setdefault(record.name, {}).update(record.metadata)
-        return merged
+    """Metadata records as {name: {key: value}}; records sharing a name merge in file order (and
+    over the files of a split bag, in recording order)."""
+    merged = {}
+    for f in bag_files(path):
+        with _Contents(f, allow_truncated) as bag:
+            for record in bag.metadata_records():
+                merged.setdefault(record.name, {}).update(record.metadata)
+    return merged
 
 
 __all__ = [
     "BagError", "BagMessage", "BagNotFoundError", "NotAnMcapError", "RawBagMessage", "RecordScanner",
-    "TopicNotInBagError", "TruncatedBagError", "UnknownMessageTypeError", "message_class", "read_messages",
-    "read_metadata", "read_raw", "scan_bag", "scan_messages",
+    "TopicNotInBagError", "TruncatedBagError", "UnknownMessageTypeError", "UnsupportedEncodingError", "bag_files",
+    "message_class", "read_messages", "read_metadata", "read_raw", "scan_bag", "scan_messages", "single_file",
+    "topic_metadata",
 ]

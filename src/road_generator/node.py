@@ -1,7 +1,8 @@
 """ROS 2 node `road_generator`: the road of the run, one sample per control tick on /road.
 
 Message in -> core -> message out: the whole road of the run is made once (`make_road`, one seed,
-one road, exactly the batch simulator's), and sample k is published stamped t_k. Pacing follows
+one road, exactly the batch simulator's; or, with `road_from`, read from a bag by `recorded_road`),
+and sample k is published stamped t_k. Pacing follows
 the plant's /clock: when /clock says t_k, samples up to k + 1 + lookahead are out (the plant needs
 k + 1 to step), so the road never runs far ahead of the graph and never makes the plant wait.
 """
@@ -11,6 +12,9 @@ import sys
 from suspension_sil import topics as T
 from suspension_sil.rosnode import GraphNode, LocalParam, main_for
 
+from metrics.bag import BagError
+
+from .recorded import recorded_road
 from .roads import make_road
 
 
@@ -26,13 +30,20 @@ def _node_class():
             LocalParam("lookahead", 2, "road samples published ahead of the tick the plant needs [-]", low=0, high=100),
             LocalParam("graph", T.node_keys(), "fully qualified names of the graph's nodes (who must subscribe "
                        "before the first sample)"),
+            LocalParam("road_from", "", "bag whose recorded /road samples are published instead of a generated "
+                       "road (empty: generate from road_generator.*)"),
         )
 
         def __init__(self, args=None, cli_args=None):
             super().__init__("road_generator", args, cli_args)
             cfg = self.config
             self.dt_ns = T.period_ns(cfg.shared["control_rate_hz"])
-            self.road = make_road(cfg.nodes["road_generator"], cfg.shared, self.param("duration"))
+            try:
+                self.road = recorded_road(self.param("road_from"), cfg.shared["control_rate_hz"],
+                                          self.param("duration")) if self.param("road_from") else \
+                    make_road(cfg.nodes["road_generator"], cfg.shared, self.param("duration"))
+            except BagError as exc:  # it names the file and what is wrong
+                raise SystemExit(f"{self.get_fully_qualified_name()}: {exc}") from None
             self.n = self.road.shape[0] - 1
             self.msgs = T.Messages(self.dt_ns)
             self.pub = self.create_publisher(JointState, T.ROAD, T.tick_qos())

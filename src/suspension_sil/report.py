@@ -111,6 +111,21 @@ def build_report(bag, config, controller, mode, nodes, duration):
             "traces": tr}
 
 
+def write_report(report, out):
+    """report.json and report.png in folder `out`; returns the report without its traces (what
+    report.json holds)."""
+    traces = report.pop("traces")
+    report_figure({**report, "traces": traces}, out / "report.png", report_title(report))
+    (out / "report.json").write_text(json.dumps(report, indent=2) + "\n")
+    return report
+
+
+def report_title(report):
+    """The figure title of a run's report (live or offline)."""
+    return (f"graph run ({report['mode']}): {report['controller']} vs passive, {report['preset']} preset, "
+            f"{report['road']} road, P = {report['power']:g}, seed {report['seed']}")
+
+
 def report_figure(report, path, title):
     """Body accelerations against passive and strokes, from the report's traces (PNG)."""
     from .plots import plt

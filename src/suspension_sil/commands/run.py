@@ -26,11 +26,18 @@ def add_parser(sub):
     p.set_defaults(func=main)
 
 
+def road_from_args(bag):
+    """--ros-args that make the road generator publish the road recorded in `bag` (none without one)."""
+    if not bag:
+        return ()
+    return [("/road_generator", ["-p", "road_from:=" + json.dumps(str(Path(bag).resolve()))])]
+
+
 def main(args):
     import warnings
     warnings.filterwarnings("ignore", category=DeprecationWarning)
     from ..launch import LaunchError, default_domain_id, graph_plan, launch
-    from ..report import ReportError, build_report, report_figure
+    from ..report import ReportError, build_report, write_report
     from .simulate import summary
 
     config = scenario_config(args)
@@ -38,7 +45,7 @@ def main(args):
     (out / "params.yaml").write_text(config.to_ros_yaml())
     command_line = "suspension-sil " + shlex.join(sys.argv[1:])
     plan = graph_plan(args.controller, args.duration, out / "params.yaml", out / "run.mcap", args.realtime,
-                      command_line)
+                      command_line, extra=road_from_args(args.road_from))
     domain = default_domain_id() if args.domain_id is None else args.domain_id
     timeout = args.timeout if args.timeout is not None else 60.0 + 20.0 * args.duration
     mode = "realtime" if args.realtime else "lockstep"
@@ -59,11 +66,7 @@ def main(args):
     report.update(preset=args.preset, road=args.road, power=args.power, seed=args.seed,
                   composed=args.composed, domain_id=domain, dead_nodes=launched["dead"],
                   launcher_wall_time_s=launched["wall_time_s"])
-    traces = report.pop("traces")
-    report_figure({**report, "traces": traces}, out / "report.png",
-                  f"graph run ({mode}): {args.controller} vs passive, {args.preset} preset, {args.road} road, "
-                  f"P = {args.power:g}, seed {args.seed}")
-    (out / "report.json").write_text(json.dumps(report, indent=2) + "\n")
+    report = write_report(report, out)
     if args.json:
         print_json(report)
         return 0

@@ -21,7 +21,7 @@ def add_parser(sub):
 
 def main(args):
     config = scenario_config(args)
-    road = scenario_road(config, args.duration)[None]
+    road = scenario_road(config, args.duration, args.road_from)[None]
     out = out_dir(args.out)
     title = (f"{args.controller} vs passive: {args.preset} preset, {args.road} road, P = {args.power:g}, "
              f"seed {args.seed}")

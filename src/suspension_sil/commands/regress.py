@@ -1,0 +1,56 @@
+"""`suspension-sil regress FILE --controller NAME`: a controller fed a bag's recorded
+measurements open-loop, its commands compared with the recorded ones; exit 1 on a difference."""
+
+import json
+import sys
+
+from suspension_controller import registry
+
+from ..cli import out_dir, print_result
+
+
+def add_parser(sub):
+    p = sub.add_parser("regress", help="feed a bag's measurements to a controller open-loop and compare its "
+                                       "valve commands with the recorded ones")
+    p.add_argument("file", help="a bag recorded by `suspension-sil run`")
+    p.add_argument("--controller", default=None, choices=registry.names(),
+                   help="controller under test (default: the one that recorded the bag)")
+    p.add_argument("--tolerance", type=float, default=1e-9, metavar="U",
+                   help="largest valve flow difference that passes [m^3/s] (default %(default)g)")
+    g = p.add_argument_group("settings on top of the bag's recorded parameter set")
+    g.add_argument("--params-file", action="append", default=[], metavar="FILE",
+                   help="ROS 2 parameter YAML overlaying the recorded set (repeatable)")
+    g.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", dest="sets",
+                   help="override one parameter, e.g. strut_controller.time_constant=0.02 (repeatable)")
+    p.add_argument("--out", default=None, metavar="DIR", help="also write DIR/regress.json")
+    p.add_argument("--json", action="store_true", help="print the result as JSON")
+    p.set_defaults(func=main)
+
+
+def main(args):
+    from ..bag_run import bag_config, run_metadata
+    from ..regress import compare, open_loop, recorded_inputs
+    config = bag_config(args.file, args.params_file, args.sets)
+    recorded_by = run_metadata(args.file).get("controller")
+    controller = args.controller or recorded_by
+    inputs = recorded_inputs(args.file, config)
+    result = compare(inputs, *open_loop(config, controller, inputs), args.tolerance)
+    result.update(controller=controller, recorded_controller=recorded_by, bag=str(args.file))
+    if args.out:
+        (out_dir(args.out) / "regress.json").write_text(json.dumps(result, indent=2) + "\n")
+    print_result(args, result, summary)
+    return 0 if result["passed"] else 1
+
+
+def summary(result):
+    lines = [f"{result['controller']} open-loop on {result['ticks']} recorded ticks of {result['bag']} "
+             f"(recorded with {result['recorded_controller']}): "
+             + ("PASS" if result["passed"] else "FAIL") + f" at tolerance {result['tolerance_m3_s']:g} m^3/s"]
+    for corner, e in result["corners"].items():
+        diff = "-" if e["max_valve_diff_m3_s"] is None else f"{e['max_valve_diff_m3_s']:.3e} m^3/s at {e['at_s']:.3f} s"
+        force = e.get("max_requested_force_diff_N")
+        lines.append(f"  {corner}: max valve difference {diff}"
+                     + ("" if force is None else f", requested force {force:.3e} N")
+                     + f" ({e['ticks_compared']} ticks" + (f", {e['ticks_missing']} not recorded" if e["ticks_missing"]
+                                                          else "") + ")")
+    return "\n".join(lines)

@@ -1,0 +1,72 @@
+"""`suspension-sil report FILE`: the report of a recorded run from its bag alone (no graph):
+every metric and the figure recomputed from the recorded messages, in run's report.json schema."""
+
+import contextlib
+import io
+import json
+import shlex
+import sys
+from pathlib import Path
+
+from ..cli import out_dir, print_json
+
+#: report.json keys only the launcher knew (how it ran the processes): null offline
+LAUNCHER_ONLY = ("dead_nodes", "launcher_wall_time_s")
+
+
+def add_parser(sub):
+    p = sub.add_parser("report", help="recompute a recorded run's report (metrics, figure) from its bag alone")
+    p.add_argument("file", help="a bag recorded by `suspension-sil run`")
+    p.add_argument("--out", default=None, metavar="DIR",
+                   help="folder for report.json and report.png (default: offline_report/ beside the bag)")
+    p.add_argument("--json", action="store_true", help="print report.json instead of the summary")
+    p.set_defaults(func=main)
+
+
+def recorded_run_options(command_line):
+    """The options `suspension-sil run` was given, parsed again from the recorded command line
+    (None if it is not a run's or does not parse with this version)."""
+    from ..cli import parser
+    words = shlex.split(command_line or "")
+    if words[1:2] != ["run"]:
+        return None
+    try:
+        with contextlib.redirect_stderr(io.StringIO()):
+            return parser().parse_args(words[1:])
+    except SystemExit:
+        return None
+
+
+def offline_report(path):
+    """The report dict of the run recorded in `path`, as `run` wrote it (traces included)."""
+    from ..bag_run import bag_config, run_metadata
+    from ..report import build_report
+    meta = run_metadata(path)
+    config = bag_config(path)
+    controller, mode, duration = meta["controller"], meta["mode"], float(meta["duration_s"])
+    report = build_report(path, config, controller, mode, json.loads(meta["nodes"]), duration)
+    road = config.nodes["road_generator"]
+    options = recorded_run_options(meta.get("command_line"))
+    report.update(preset=getattr(options, "preset", None), road=road["kind"], power=road["power"],
+                  seed=road["seed"], composed=getattr(options, "composed", None),
+                  domain_id=getattr(options, "domain_id", None), **{k: None for k in LAUNCHER_ONLY})
+    return report
+
+
+def main(args):
+    from ..report import ReportError, write_report
+    from .simulate import summary
+    bag = Path(args.file)
+    try:
+        report = offline_report(bag)
+    except ReportError as exc:
+        print(f"suspension-sil report: {bag}: {exc}", file=sys.stderr)
+        return 1
+    out = out_dir(args.out or (bag if bag.is_dir() else bag.parent) / "offline_report")
+    report = write_report(report, out)
+    if args.json:
+        print_json(report)
+        return 0
+    print(summary(report))
+    print(f"  recomputed from {bag} alone; written: {out / 'report.json'}, {out / 'report.png'}")
+    return 0

@@ -1,0 +1,133 @@
+"""Controller regression against a log: the recorded measurements of every tick fed to a
+controller open-loop, its valve commands set against the recorded ones.
+
+Open loop means the plant is not simulated: tick k's body measurement (/body/odom + /body/accel)
+goes through the body law, its requested forces and corner i's /<c>/strut_state through the
+strut law, in tick order, exactly the inputs the graph's controller nodes had. The same
+controller with the same settings must give the recorded /<c>/valve_command back; another
+controller, or a changed setting, shows where and by how much it would have acted otherwise.
+`open_loop` and `compare` are plain numpy; `recorded_inputs` reads the bag (rclpy's
+deserialiser only, no node).
+"""
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from metrics.bag import TopicNotInBagError, bag_info, read_messages
+from suspension_controller.signals import BodyMeasurement, StrutMeasurement
+from suspension_plant.corners import CORNERS
+
+from . import topics as T
+from .simulate import ControllerSet
+
+BODY_FIELDS = ("heave", "roll", "pitch", "heave_rate", "roll_rate", "pitch_rate", "heave_acc", "roll_acc",
+               "pitch_acc")
+STRUT_FIELDS = ("stroke", "stroke_rate", "cylinder_pressure", "accumulator_pressure", "strut_force")
+
+
+@dataclass
+class RecordedInputs:
+    """Per-tick arrays of a bag, ticks 0..n (NaN where a tick is missing). body {field: (n+1,)}
+    and strut {field: (n+1, 4)} in core signs; valve (n+1, 4) [m^3/s] and requested (n+1, 4, 2)
+    [N, N/s] are the recorded commands (requested all NaN when the bag has no body law's output)."""
+
+    dt: float
+    body: dict
+    strut: dict
+    valve: np.ndarray
+    requested: np.ndarray
+
+    @property
+    def complete_ticks(self):
+        """Ticks with a body measurement and every corner's strut state: what can be fed."""
+        ok = np.isfinite(self.body["heave"]) & np.all(np.isfinite(self.strut["stroke"]), axis=1)
+        return np.flatnonzero(ok)
+
+
+def recorded_inputs(path, config):
+    """RecordedInputs of the bag at `path` with control rate from `config`."""
+    rate = config.shared["control_rate_hz"]
+    dt_ns = T.period_ns(rate)
+    present = set(bag_info(path)["topics"])
+    needed = ["/body/odom", "/body/accel"] + [T.corner_topic(c, t) for c in CORNERS
+                                              for t in (T.STRUT_STATE, T.VALVE_COMMAND)]
+    missing = [t for t in needed if t not in present]
+    if missing:
+        raise TopicNotInBagError(f"a regression needs {', '.join(missing)}, which {path} does not have")
+    requests = [T.corner_topic(c, T.REQUESTED_FORCE) for c in CORNERS]
+    requests = requests if all(t in present for t in requests) else []
+    messages = [(m.topic, T.stamp_tick(m.message.header.stamp, dt_ns), m.message)
+                for m in read_messages(path, needed + requests)]
+    n = max((k for _, k, _ in messages), default=0)
+    nan = lambda *shape: np.full((n + 1,) + shape, np.nan)  # noqa: E731
+    body = {f: nan() for f in BODY_FIELDS}
+    strut = {f: nan(4) for f in STRUT_FIELDS}
+    valve, requested = nan(4), nan(4, 2)
+    pose, accel = {}, {}
+    for topic, k, msg in messages:
+        if k < 0:
+            continue
+        if topic == "/body/odom":
+            pose[k] = msg
+        elif topic == "/body/accel":
+            accel[k] = msg
+        else:
+            _, corner, kind = topic.split("/")
+            i = CORNERS.index(corner)
+            if kind == T.STRUT_STATE:
+                s = T.strut_measurement(msg, i)
+                for f in STRUT_FIELDS:
+                    strut[f][k, i] = getattr(s, f)[0, 0]
+            elif kind == T.VALVE_COMMAND:
+                valve[k, i] = T.valve_flow(msg)
+            else:
+                force, force_rate = T.requested(msg)
+                requested[k, i] = force[0, 0], force_rate[0, 0]
+    for k in pose.keys() & accel.keys():
+        b = T.body_measurement(pose[k], accel[k])
+        for f in BODY_FIELDS:
+            body[f][k] = getattr(b, f)[0]
+    return RecordedInputs(1.0 / rate, body, strut, valve, requested)
+
+
+def open_loop(config, controller, inputs):
+    """Commands of `controller` (its settings from `config`) on the recorded inputs, fed tick by
+    tick over the complete ticks in order: (ticks (m,), requested (m, 4, 2) [N, N/s] or None for a
+    controller without body law, valve flow (m, 4) [m^3/s])."""
+    laws = ControllerSet.build(config, controller)
+    ticks = inputs.complete_ticks
+    flows = np.empty((ticks.size, 4))
+    requests = None if laws.body is None else np.empty((ticks.size, 4, 2))
+    for j, k in enumerate(ticks):
+        body = BodyMeasurement(*(inputs.body[f][k:k + 1] for f in BODY_FIELDS))
+        strut = StrutMeasurement(*(inputs.strut[f][k:k + 1] for f in STRUT_FIELDS))
+        request = (None, None) if laws.body is None else laws.body.step(body)
+        if requests is not None:
+            requests[j, :, 0], requests[j, :, 1] = request[0][0], request[1][0]
+        flows[j] = laws.strut.step(strut, *request)[0]
+    return ticks, requests, flows
+
+
+def compare(inputs, ticks, requests, flows, tolerance):
+    """Per corner: max |u - u_recorded| [m^3/s], its time [s], ticks compared; the same for the
+    requested force when both sides have one; `passed` when every corner's valve difference is
+    within `tolerance` [m^3/s] and at least one tick was compared."""
+    recorded = inputs.valve[ticks]
+    corners = {}
+    for i, c in enumerate(CORNERS):
+        both = np.isfinite(recorded[:, i])
+        diff = np.abs(flows[both, i] - recorded[both, i])
+        worst = int(np.argmax(diff)) if diff.size else None
+        entry = {"ticks_compared": int(both.sum()),
+                 "ticks_missing": int(ticks.size - both.sum()),
+                 "max_valve_diff_m3_s": float(diff[worst]) if diff.size else None,
+                 "at_s": float(ticks[both][worst] * inputs.dt) if diff.size else None}
+        rec_force = inputs.requested[ticks, i, 0]
+        if requests is not None and np.isfinite(rec_force).any():
+            ok = np.isfinite(rec_force)
+            entry["max_requested_force_diff_N"] = float(np.max(np.abs(requests[ok, i, 0] - rec_force[ok])))
+        corners[c] = entry
+    diffs = [e["max_valve_diff_m3_s"] for e in corners.values()]
+    passed = all(d is not None and d <= tolerance for d in diffs)
+    return {"passed": passed, "tolerance_m3_s": tolerance, "ticks": int(ticks.size), "corners": corners}

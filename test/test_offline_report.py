@@ -1,0 +1,55 @@
+"""`suspension-sil report FILE`: the report recomputed from the bag alone equals the live
+report.json of the same run, key for key (but what only the launcher knew), and a bag that
+cannot give one says why."""
+
+import json
+
+import pytest
+
+from suspension_sil.cli import main as cli
+from suspension_sil.commands.report import LAUNCHER_ONLY
+
+pytest.importorskip("rclpy")
+
+
+@pytest.fixture(scope="module")
+def offline(recorded, tmp_path_factory):
+    out = tmp_path_factory.mktemp("offline")
+    assert cli(["report", str(recorded["bag"]), "--out", str(out)]) == 0
+    return out
+
+
+def test_offline_report_equals_the_live_one(recorded, offline):
+    live, again = recorded["report"], json.loads((offline / "report.json").read_text())
+    assert set(again) == set(live)
+    for key in live:
+        if key in LAUNCHER_ONLY:
+            assert again[key] is None
+        else:
+            assert again[key] == live[key], key
+    assert again["Jc"] == live["Jc"] and again["metrics"] == live["metrics"]  # every metric, to the bit
+    assert (offline / "report.png").stat().st_size > 10_000
+
+
+def test_json_output_and_default_folder(recorded, capsys):
+    assert cli(["report", str(recorded["out"]), "--json"]) == 0  # the run folder, as a bag folder
+    printed = json.loads(capsys.readouterr().out)
+    assert printed == json.loads((recorded["out"] / "offline_report" / "report.json").read_text())
+    assert printed["topics"] == recorded["report"]["topics"]
+
+
+def test_a_truncated_bag_hints_recover(recorded, tmp_path, capsys):
+    cut = tmp_path / "cut.mcap"
+    cut.write_bytes(recorded["bag"].read_bytes()[: recorded["bag"].stat().st_size // 2])
+    assert cli(["report", str(cut)]) == 1
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "suspension-sil bag recover" in err
+
+
+def test_a_bag_from_another_tool_says_what_it_lacks(tmp_path, capsys):
+    from metrics.bag import BagWriter
+    path = tmp_path / "foreign.mcap"
+    with BagWriter(path) as bag:
+        bag.add_topic("/road", "sensor_msgs/msg/JointState")
+    assert cli(["report", str(path)]) == 1
+    assert "no suspension_sil metadata record" in capsys.readouterr().err
