@@ -105,7 +105,6 @@ def _node_class():
             self.plant_finished_at = None
             self.done = False
             self.live = (math.nan, math.nan)
-            self._ack_msg = Header()
             self.create_timer(self.param("flush_period"), self.bag.flush, clock=self.steady)
             self.create_timer(0.02, self.on_timer, clock=self.steady)
             self._live_timer = self.create_timer(1.0 / self.param("live_rate_hz"), self.publish_live,
@@ -146,13 +145,13 @@ def _node_class():
             if k <= self.acked_sent:
                 return
             self.acked_sent = k
-            T.tick_stamp(self._ack_msg.stamp, k, self.dt_ns)
-            self._publish_own(self.ack_pub, T.RECORDER_ACK, self._ack_msg)
+            ack = self._types[4]()
+            T.tick_stamp(ack.stamp, k, self.dt_ns)
+            self._publish_own(self.ack_pub, T.RECORDER_ACK, ack)
 
         def _publish_own(self, pub, topic, msg):
             data = self._ser(msg)
-            pub.publish(data)
-            self.count(topic)
+            self.send(pub, topic, data)
             if not self.closed:
                 now = time.time_ns()
                 self.bag.write(topic, data, now, now)

@@ -42,7 +42,6 @@ def _node_class():
             self.allowed = -1    # highest sample the clock allows
             self.ready = False
             self._gate = self.create_timer(0.01, self.check_ready, clock=self.steady)
-            self._msg = JointState(name=list(T.CORNERS))
 
         def check_ready(self):
             if self.matched([(self.pub, self.wanted)]):
@@ -58,8 +57,7 @@ def _node_class():
             if not self.ready:
                 return
             while self.next <= self.allowed:
-                self.pub.publish(self.msgs.road(self.road[self.next], self.next, self._msg))
-                self.count(T.ROAD)
+                self.send(self.pub, T.ROAD, self.msgs.road(self.road[self.next], self.next))
                 self.next += 1
             if self.next > self.n:
                 self.finish()

@@ -46,7 +46,6 @@ def _node_class():
             self.create_subscription(Odometry, "/body/odom", lambda m: self.on_input(0, m), qos)
             self.create_subscription(AccelStamped, "/body/accel", lambda m: self.on_input(1, m), qos)
             self.start_inputs()
-            self._out = [JointState(name=["strut"]) for _ in T.CORNERS]
 
         def publishers_matched(self):
             return self.matched([(p, n) for p, n, _ in self.pubs])
@@ -56,8 +55,7 @@ def _node_class():
                 self.law = self.swap.take(self.law)
                 force, rate = self.law.step(T.body_measurement(odom, accel))
                 for i, (pub, _, name) in enumerate(self.pubs):
-                    pub.publish(self.msgs.requested_force(force[0, i], rate[0, i], k, self._out[i]))
-                    self.count(name)
+                    self.send(pub, name, self.msgs.requested_force(force[0, i], rate[0, i], k))
                 if k >= self.n:
                     self.finish()
 

@@ -50,7 +50,6 @@ def _node_class():
                 self.create_subscription(JointState, T.corner_topic(self.corner, T.REQUESTED_FORCE),
                                          lambda m: self.on_input(1, m), qos)
             self.start_inputs(needed=self.has_request)
-            self._out = JointState(name=["valve"])
 
         def publishers_matched(self):
             return self.matched([(self.pub, self.wanted)])
@@ -61,8 +60,7 @@ def _node_class():
                 force, rate = T.requested(request) if self.has_request else (None, None)
                 self.law = self.swap.take(self.law)
                 u = self.law.step(strut, force, rate)
-                self.pub.publish(self.msgs.valve_command(u[0, 0], k, self._out))
-                self.count(self.topic)
+                self.send(self.pub, self.topic, self.msgs.valve_command(u[0, 0], k))
                 if k >= self.n:
                     self.finish()
 

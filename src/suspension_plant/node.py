@@ -102,8 +102,6 @@ def _node_class():
                 self.wait_recorder = False
                 self.create_subscription(Clock, T.CLOCK, self.on_clock, T.clock_qos())
             self.create_subscription(JointState, T.ROAD, self.on_road, qos)
-            self._out = {"odom": Odometry(), "accel": AccelStamped(), "clock": Clock(), "corners": JointState(
-                name=list(CORNERS)), "struts": [JointState(name=list(T.STRUT_JOINTS)) for _ in CORNERS]}
             self.road = {}
             self.plant = None
             self.k = 0
@@ -287,21 +285,18 @@ def _node_class():
             self.publish_outputs()
 
         def publish_outputs(self):
-            y, k, o, msgs = self.plant.outputs[0], self.k, self._out, self.msgs
+            y, k, msgs = self.plant.outputs[0], self.k, self.msgs
             ns = self.get_namespace()
-            p, name = self.accel_pub
-            p.publish(msgs.accel(y, k, o["accel"]))
-            self.count(name)
+            # the body controller's inputs first: its chain to the struts is the longest of the tick
+            if not self.is_passive:
+                self.send(*self.odom_pub, msgs.odometry(y, k))
+            self.send(*self.accel_pub, msgs.accel(y, k))
             if self.is_passive:
                 return
-            for i, (p, name) in enumerate(self.strut_pubs):
-                p.publish(msgs.strut_state(y, i, k, o["struts"][i]))
-                self.count(name)
-            for (p, name), build in ((self.odom_pub, lambda: msgs.odometry(y, k, o["odom"])),
-                                     (self.corners_pub, lambda: msgs.plant_corners(y, k, o["corners"])),
-                                     (self.clock_pub, lambda: msgs.clock(k, o["clock"]))):
-                p.publish(build())
-                self.count(name)
+            for i, pub in enumerate(self.strut_pubs):
+                self.send(*pub, msgs.strut_state(y, i, k))
+            self.send(*self.corners_pub, msgs.plant_corners(y, k))
+            self.send(*self.clock_pub, msgs.clock(k))
             del ns
 
         def on_realtime_tick(self):

@@ -210,10 +210,13 @@ def composed_main(plan_path):
 
     import rclpy
 
+    from . import intraprocess
     from .rosnode import ignore_keyboard_interrupt, spin
     with open(plan_path) as f:
         plan = [NodeSpec(**d) for d in json.load(f)]
     ignore_keyboard_interrupt()
+    fqns = [spec.fqn for spec in plan]
+    intraprocess.use(t.name for t in T.topics(fqns) if t.publisher in fqns or t.publisher == "every node")
     rclpy.init(args=["--ros-args"] + LOG_ARGS)
     nodes = []
     code = 0

@@ -17,7 +17,7 @@ import sys
 import time
 import warnings
 
-from suspension_sil import schema
+from suspension_sil import intraprocess, schema
 from suspension_sil.config import ConfigError, ConfigWarning, load_config
 from suspension_sil.topics import DIAGNOSTICS, status_qos
 
@@ -244,6 +244,12 @@ def make_graph_node(base):
         def count(self, topic, n=1):
             self.published[topic] = self.published.get(topic, 0) + n
 
+        def send(self, publisher, topic, msg):
+            """Publish and count. Counted first: in the composed process the message's reaction chain
+            (down to the end of the run and its final counts) runs before publish returns."""
+            self.count(topic)
+            publisher.publish(msg)
+
         def status(self):
             """(level, message, {key: value}) of this node; subclasses add their own."""
             if getattr(self, "_fatal", None):
@@ -288,6 +294,28 @@ def make_graph_node(base):
         def close(self):
             """Release files and the like (the node is about to be destroyed)."""
 
+        # ---------------------------------------------------------------- in-process delivery
+        def create_publisher(self, msg_type, topic, qos_profile, **kwargs):
+            pub = super().create_publisher(msg_type, topic, qos_profile, **kwargs)
+            name = self.resolve_topic_name(topic)
+            bus = intraprocess.bus_for(name)
+            return pub if bus is None else intraprocess.IntraPublisher(bus, pub, name, msg_type)
+
+        def create_subscription(self, msg_type, topic, callback, qos_profile, **kwargs):
+            bus = intraprocess.bus_for(self.resolve_topic_name(topic))
+            if bus is None:
+                return super().create_subscription(msg_type, topic, callback, qos_profile, **kwargs)
+            return bus.subscribe(self.resolve_topic_name(topic), msg_type, callback, kwargs.get("raw", False))
+
+        def destroy_publisher(self, publisher):
+            return super().destroy_publisher(getattr(publisher, "_pub", publisher))
+
+        def destroy_subscription(self, subscription):
+            if isinstance(subscription, intraprocess.IntraSubscription):
+                subscription.destroy()
+                return True
+            return super().destroy_subscription(subscription)
+
         # ---------------------------------------------------------------- discovery gate
         def matched(self, publishers):
             """True when each (publisher, wanted subscriber count) pair has its subscribers."""
@@ -326,9 +354,10 @@ def ignore_keyboard_interrupt():
     signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
-def spin(nodes, until=None):
-    """Spin nodes on one EventsExecutor until `until()` is true (checked every 50 ms) or shutdown.
-    Returns normally on Ctrl-C / SIGTERM (rclpy's ExternalShutdownException)."""
+def spin(nodes, until):
+    """Spin nodes on one EventsExecutor until `until()` is true (checked after every callback and
+    at least every 50 ms) or shutdown; in-process deliveries run between two callbacks. Returns
+    normally on Ctrl-C / SIGTERM (rclpy's ExternalShutdownException)."""
     import rclpy
     from rclpy.executors import ExternalShutdownException
     from rclpy.experimental import EventsExecutor
@@ -336,11 +365,9 @@ def spin(nodes, until=None):
     for n in nodes:
         executor.add_node(n)
     try:
-        if until is None:
-            executor.spin()
-        else:
-            while rclpy.ok() and not until():
-                executor.spin_once(timeout_sec=0.05)
+        while rclpy.ok() and not until():
+            executor.spin_once(timeout_sec=0.05)
+            intraprocess.drain()
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except Exception:

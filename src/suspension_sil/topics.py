@@ -237,8 +237,9 @@ _NAN3 = (math.nan, math.nan)
 
 
 class Messages:
-    """Message builders (reusing one object per topic, mutated and published each tick) and
-    readers. All take or give the core's arrays and signs."""
+    """Message builders and readers. All take or give the core's arrays and signs. A builder makes
+    a new message every time: a published message is never mutated afterwards (in the composed
+    process its subscribers get that very object, `intraprocess`)."""
 
     def __init__(self, dt_ns):
         from geometry_msgs.msg import AccelStamped
@@ -249,9 +250,9 @@ class Messages:
         self.JointState, self.Odometry, self.AccelStamped, self.Clock = JointState, Odometry, AccelStamped, Clock
 
     # --- plant outputs y (N_OUT,) at tick k
-    def odometry(self, y, k, msg=None):
+    def odometry(self, y, k):
         """nav_msgs/Odometry: heave, roll, pitch (REP 103: -phi) and their rates."""
-        msg = msg or self.Odometry()
+        msg = self.Odometry()
         tick_stamp(msg.header.stamp, k, self.dt_ns)
         msg.header.frame_id, msg.child_frame_id = ODOM_FRAME, BASE_FRAME
         pose = msg.pose.pose
@@ -264,9 +265,9 @@ class Messages:
         tw.angular.y = -float(y[m.Y_PITCH_RATE])
         return msg
 
-    def accel(self, y, k, msg=None):
+    def accel(self, y, k):
         """geometry_msgs/AccelStamped: z_s'' (gravity balanced), theta'', -phi''."""
-        msg = msg or self.AccelStamped()
+        msg = self.AccelStamped()
         tick_stamp(msg.header.stamp, k, self.dt_ns)
         msg.header.frame_id = BASE_FRAME
         msg.accel.linear.z = float(y[m.Y_HEAVE_ACC])
@@ -274,48 +275,48 @@ class Messages:
         msg.accel.angular.y = -float(y[m.Y_PITCH_ACC])
         return msg
 
-    def strut_state(self, y, i, k, msg=None):
+    def strut_state(self, y, i, k):
         """Corner i: position [s_c m, p_c Pa, p_a Pa], velocity [s_c' m/s, nan, nan],
         effort [F_s N, nan, nan]."""
-        msg = msg or self.JointState(name=list(STRUT_JOINTS))
+        msg = self.JointState(name=list(STRUT_JOINTS))
         tick_stamp(msg.header.stamp, k, self.dt_ns)
         msg.position = [float(y[m.Y_STROKE + i]), float(y[m.Y_CYL_P + i]), float(y[m.Y_ACC_P + i])]
         msg.velocity = [float(y[m.Y_STROKE_RATE + i]), *_NAN3]
         msg.effort = [float(y[m.Y_STRUT_FORCE + i]), *_NAN3]
         return msg
 
-    def plant_corners(self, y, k, msg=None):
+    def plant_corners(self, y, k):
         """name [fr, fl, rl, rr]; position z_us [m], velocity applied flow u [m^3/s], effort F_t [N]."""
-        msg = msg or self.JointState(name=list(CORNERS))
+        msg = self.JointState(name=list(CORNERS))
         tick_stamp(msg.header.stamp, k, self.dt_ns)
         msg.position = y[m.Y_WHEEL_Z:m.Y_WHEEL_Z + 4].tolist()
         msg.velocity = y[m.Y_VALVE_FLOW:m.Y_VALVE_FLOW + 4].tolist()
         msg.effort = y[m.Y_TYRE_FORCE:m.Y_TYRE_FORCE + 4].tolist()
         return msg
 
-    def clock(self, k, msg=None):
-        msg = msg or self.Clock()
+    def clock(self, k):
+        msg = self.Clock()
         tick_stamp(msg.clock, k, self.dt_ns)
         return msg
 
-    def road(self, heights, k, msg=None):
+    def road(self, heights, k):
         """name [fr, fl, rl, rr], position z_r [m] of sample k."""
-        msg = msg or self.JointState(name=list(CORNERS))
+        msg = self.JointState(name=list(CORNERS))
         tick_stamp(msg.header.stamp, k, self.dt_ns)
         msg.position = [float(h) for h in heights]
         return msg
 
-    def requested_force(self, force, rate, k, msg=None):
+    def requested_force(self, force, rate, k):
         """name [strut]; effort [F_r N]; velocity [F_r' N/s]."""
-        msg = msg or self.JointState(name=["strut"])
+        msg = self.JointState(name=["strut"])
         tick_stamp(msg.header.stamp, k, self.dt_ns)
         msg.effort = [float(force)]
         msg.velocity = [float(rate)]
         return msg
 
-    def valve_command(self, flow, k, msg=None):
+    def valve_command(self, flow, k):
         """name [valve]; velocity [commanded flow u m^3/s]."""
-        msg = msg or self.JointState(name=["valve"])
+        msg = self.JointState(name=["valve"])
         tick_stamp(msg.header.stamp, k, self.dt_ns)
         msg.velocity = [float(flow)]
         return msg

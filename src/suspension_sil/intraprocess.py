@@ -1,0 +1,130 @@
+"""In-process delivery between the nodes of one composed process: what rclcpp calls intra-process
+communication, which rclpy does not have.
+
+Through rclpy every message costs a serialisation, a trip through the DDS stack and a wake-up of
+the executor per subscriber: tens of microseconds, about 40 times per control tick. In the
+composed process, a topic that one of the process's own nodes publishes (`local_topics`) goes to
+the process's subscribers directly instead: the message object to ordinary subscribers, its CDR
+bytes (serialised once) to raw ones (the recorder). DDS carries it as well only while a subscriber
+outside the process listens, so a foreign tool still sees the graph.
+
+Order and re-entrancy. Publishing only queues the deliveries; the process's spin loop runs the
+queue between two executor callbacks (`drain`). So a callback always runs to its end before any
+callback its messages cause (the plant publishes a whole tick before a controller reacts), and
+everything runs in the order it was published: deterministic.
+
+Contract (as rclcpp's unique_ptr publish): a published message is not mutated afterwards, since
+its subscribers may read it later. The graph's message builders (`topics.Messages`) build a new
+message every time.
+
+Limit: a subscription to a local topic is not a DDS subscription, so a publisher OUTSIDE the
+process on that topic is not heard (run such graphs multi-process).
+"""
+
+from collections import deque
+
+
+class IntraProcess:
+    """The delivery queue and the subscriptions of one process's local topics."""
+
+    def __init__(self, local_topics):
+        self.local_topics = frozenset(local_topics)
+        self._subscribers = {}
+        self._queue = deque()
+
+    def subscribe(self, topic, msg_type, callback, raw):
+        sub = IntraSubscription(self, topic, msg_type, callback, raw)
+        self._subscribers.setdefault(topic, []).append(sub)
+        return sub
+
+    def unsubscribe(self, sub):
+        subs = self._subscribers.get(sub.topic_name, [])
+        if sub in subs:
+            subs.remove(sub)
+
+    def subscriber_count(self, topic):
+        return len(self._subscribers.get(topic, ()))
+
+    def wants_bytes(self, topic):
+        return any(s.raw for s in self._subscribers.get(topic, ()))
+
+    def wants_objects(self, topic):
+        return any(not s.raw for s in self._subscribers.get(topic, ()))
+
+    def deliver(self, topic, msg, data):
+        """Queue `msg` (or, to raw subscribers, `data`) for every subscriber of `topic`."""
+        for sub in self._subscribers.get(topic, ()):
+            self._queue.append((sub.callback, data if sub.raw else msg))
+
+    def drain(self):
+        """Run the queued deliveries, and those they cause, until none is left."""
+        queue = self._queue
+        try:
+            while queue:
+                callback, arg = queue.popleft()
+                callback(arg)
+        except BaseException:
+            queue.clear()  # the process is ending: drop what the failed callback left
+            raise
+
+
+class IntraSubscription:
+    """A subscription served by `IntraProcess` (stands in for rclpy's Subscription)."""
+
+    def __init__(self, bus, topic, msg_type, callback, raw):
+        self.bus, self.topic_name, self.msg_type, self.callback, self.raw = bus, topic, msg_type, callback, raw
+
+    def destroy(self):
+        self.bus.unsubscribe(self)
+
+
+class IntraPublisher:
+    """A publisher of a local topic: in-process subscribers get the message from `IntraProcess`,
+    DDS gets it only when someone outside listens. Anything else is the wrapped rclpy publisher's."""
+
+    def __init__(self, bus, publisher, topic, msg_type):
+        from rclpy.serialization import deserialize_message, serialize_message
+        self._bus, self._pub, self.topic_name, self.msg_type = bus, publisher, topic, msg_type
+        self._serialize, self._deserialize = serialize_message, deserialize_message
+
+    def publish(self, msg):
+        if not getattr(self._pub, "is_activated", True):
+            return  # an inactive lifecycle publisher drops, as rclpy's does
+        bus, topic = self._bus, self.topic_name
+        if isinstance(msg, bytes):
+            data = msg
+            if bus.wants_objects(topic):
+                msg = self._deserialize(data, self.msg_type)
+        else:
+            data = self._serialize(msg) if bus.wants_bytes(topic) else None
+        if self._pub.get_subscription_count():
+            self._pub.publish(data if data is not None else msg)
+        bus.deliver(topic, msg, data)
+
+    def get_subscription_count(self):
+        return self._pub.get_subscription_count() + self._bus.subscriber_count(self.topic_name)
+
+    def __getattr__(self, name):
+        return getattr(self._pub, name)
+
+
+_BUS = None
+
+
+def use(local_topics):
+    """Serve `local_topics` in process from now on (the composed process calls it before it builds
+    its nodes)."""
+    global _BUS
+    _BUS = IntraProcess(local_topics)
+    return _BUS
+
+
+def drain():
+    """Run the process's queued in-process deliveries (none when it has no IntraProcess)."""
+    if _BUS is not None:
+        _BUS.drain()
+
+
+def bus_for(topic):
+    """The process's IntraProcess if it serves `topic` (a resolved name), else None."""
+    return _BUS if _BUS is not None and topic in _BUS.local_topics else None

@@ -1,0 +1,114 @@
+"""In-process delivery of the composed graph (suspension_sil.intraprocess), without DDS: a stand-in
+for rclpy's publisher records what would have gone out on the wire."""
+
+import pytest
+from rclpy.serialization import deserialize_message, serialize_message
+from sensor_msgs.msg import JointState
+
+from suspension_sil.intraprocess import IntraProcess, IntraPublisher
+
+
+class WirePublisher:
+    """What IntraPublisher needs of an rclpy publisher; `outside` DDS subscribers listen."""
+
+    def __init__(self, outside=0, is_activated=True):
+        self.outside, self.is_activated, self.sent = outside, is_activated, []
+
+    def get_subscription_count(self):
+        return self.outside
+
+    def publish(self, msg):
+        self.sent.append(msg)
+
+
+def _joint(value):
+    return JointState(name=["valve"], velocity=[value])
+
+
+def test_a_callback_runs_to_its_end_before_the_callbacks_its_messages_cause():
+    bus = IntraProcess({"/a", "/b"})
+    pub_a, pub_b = IntraPublisher(bus, WirePublisher(), "/a", JointState), IntraPublisher(bus, WirePublisher(), "/b", JointState)
+    events = []
+
+    def relay(msg):
+        events.append(("relay in", msg.velocity[0]))
+        pub_b.publish(_joint(msg.velocity[0] * 10))
+        events.append(("relay out", msg.velocity[0]))
+
+    bus.subscribe("/a", JointState, relay, raw=False)
+    bus.subscribe("/b", JointState, lambda msg: events.append(("sink", msg.velocity[0])), raw=False)
+    pub_a.publish(_joint(1.0))
+    pub_a.publish(_joint(2.0))
+    assert events == []  # publishing only queues
+    bus.drain()
+    assert events == [("relay in", 1.0), ("relay out", 1.0), ("relay in", 2.0), ("relay out", 2.0),
+                      ("sink", 10.0), ("sink", 20.0)]
+
+
+def test_raw_subscribers_get_the_cdr_bytes_and_objects_go_to_the_others_unserialised():
+    bus = IntraProcess({"/a"})
+    wire = WirePublisher()
+    pub = IntraPublisher(bus, wire, "/a", JointState)
+    got_raw, got_obj = [], []
+    bus.subscribe("/a", JointState, got_raw.append, raw=True)
+    bus.subscribe("/a", JointState, got_obj.append, raw=False)
+    msg = _joint(3.5)
+    pub.publish(msg)
+    bus.drain()
+    assert got_obj == [msg] and got_obj[0] is msg
+    assert deserialize_message(got_raw[0], JointState) == msg
+    assert wire.sent == []  # nobody outside the process: nothing on DDS
+    assert pub.get_subscription_count() == 2
+
+
+def test_bytes_published_reach_object_subscribers_decoded_and_outside_subscribers_as_sent():
+    bus = IntraProcess({"/a"})
+    wire = WirePublisher(outside=1)
+    pub = IntraPublisher(bus, wire, "/a", JointState)
+    got = []
+    bus.subscribe("/a", JointState, got.append, raw=False)
+    data = serialize_message(_joint(-1.25))
+    pub.publish(data)
+    bus.drain()
+    assert got == [_joint(-1.25)]
+    assert wire.sent == [data]
+
+
+def test_an_inactive_lifecycle_publisher_drops():
+    bus = IntraProcess({"/a"})
+    pub = IntraPublisher(bus, WirePublisher(outside=1, is_activated=False), "/a", JointState)
+    got = []
+    bus.subscribe("/a", JointState, got.append, raw=False)
+    pub.publish(_joint(1.0))
+    bus.drain()
+    assert got == []
+
+
+def test_a_failing_callback_propagates_and_leaves_nothing_queued():
+    bus = IntraProcess({"/a"})
+    pub = IntraPublisher(bus, WirePublisher(), "/a", JointState)
+    got = []
+
+    def fail(_msg):
+        raise SystemExit("plant: p_c <= 0")
+
+    bus.subscribe("/a", JointState, fail, raw=False)
+    bus.subscribe("/a", JointState, got.append, raw=False)
+    pub.publish(_joint(1.0))
+    with pytest.raises(SystemExit, match="p_c"):
+        bus.drain()
+    bus.drain()
+    assert got == []
+
+
+def test_an_unsubscribed_callback_gets_nothing_more():
+    bus = IntraProcess({"/a"})
+    pub = IntraPublisher(bus, WirePublisher(), "/a", JointState)
+    got = []
+    sub = bus.subscribe("/a", JointState, got.append, raw=False)
+    pub.publish(_joint(1.0))
+    bus.drain()
+    sub.destroy()
+    pub.publish(_joint(2.0))
+    bus.drain()
+    assert [m.velocity[0] for m in got] == [1.0]
