@@ -6,10 +6,20 @@ loaded files have one, else from the law's defaults; ``model.*`` overrides of th
 passed through to the controller's own model.
 """
 
+import time
+
 from suspension_sil.rosnode import LocalParam
 
 from . import registry
 from .settings import controller_model, own_settings
+
+
+def lifecycle_params():
+    """The LocalParams every controller node has beside its law's settings."""
+    return [LocalParam("autostart", True, "configure and activate the node as soon as it is up (false: wait "
+                       "for lifecycle transitions on <node>/change_state)"),
+            LocalParam("faults", "", "injected faults of received topics, ';'-separated specs "
+                       "TOPIC[.FIELD]:key=value,... (suspension_sil.fault_injection)")]
 
 
 def chosen_controller(node, who):
@@ -89,35 +99,111 @@ class LawSwap:
 
 class TickPairs:
     """A controller node's two inputs per tick (e.g. odometry and acceleration), held until the
-    tick has both (or only the first, when the second is not `needed`), released in tick order."""
+    tick has both (or only the first, when the second is not `needed`), released in tick order.
+    A tick released is done: an input for it or an older tick that comes later is refused."""
 
     def __init__(self, needed=True):
         self.needed = needed
         self.pending = {}
+        self.released = -1
 
     def put(self, tick, slot, msg):
-        self.pending.setdefault(tick, [None, None])[slot] = msg
+        """Hold `msg` as input `slot` of `tick`; False if that tick was released already."""
+        if tick <= self.released:
+            return False
+        entry = self.pending.setdefault(tick, [None, None, time.monotonic()])
+        entry[slot] = msg
+        return True
 
-    def complete(self):
-        """(tick, first, second) of every complete tick, oldest first, each once."""
+    def first_only_age(self):
+        """Wall time [s] the oldest tick holding only its first input has waited (0 if none)."""
+        ages = [time.monotonic() - t for first, second, t in self.pending.values() if first is not None
+                and second is None]
+        return max(ages, default=0.0)
+
+    def complete(self, without_second=False):
+        """(tick, first, second) of every complete tick, oldest first, each once (with
+        `without_second`, ticks that have their first input only too, second None)."""
         for k in sorted(self.pending):
-            first, second = self.pending[k]
-            if first is None or (self.needed and second is None):
+            first, second, _ = self.pending[k]
+            if first is None or (self.needed and second is None and not without_second):
                 continue
-            del self.pending[k]
+            for old in [t for t in self.pending if t <= k]:
+                del self.pending[old]
+            self.released = k
             yield k, first, second
+
+    def clear(self):
+        self.pending.clear()
 
 
 class ControllerPlumbing:
-    """What the body and strut nodes share around their law: runtime setting changes through
-    `self.swap`, per-tick input pairing through `self.inputs`, and holding every tick back until
+    """What the body and strut nodes share around their law.
+
+    Managed (lifecycle) nodes: configure builds the law from the parameters (refused with the
+    law's reason), activate starts computing and publishing with a fresh law, which resets itself
+    from its first measurement (bumpless take-over), deactivate stops both (an inactive
+    lifecycle publisher drops), cleanup drops the law. With `autostart` (default) a node
+    configures and activates itself as soon as it is up. An active node of a standby set
+    computes every tick from the same measurements as the selected set (tracking mode); the
+    plant decides, at a tick boundary, whose commands it applies.
+
+    Also: runtime setting changes through `self.swap`, per-tick input pairing through
+    `self.inputs`, the received-topic faults of `faults`, and holding every tick back until
     `publishers_matched()` says the subscribers of its outputs are there (then `process()`)."""
 
-    def start_inputs(self, needed=True):
+    def start_inputs(self, topics, needed=True):
+        """`topics`: the names of the node's two inputs (slot 0, slot 1), for fault injection."""
+        from suspension_sil.fault_injection import FaultSpecError, parse_faults, received
         self.inputs = TickPairs(needed)
         self.ready = False
+        self.computing = False
+        try:
+            specs = parse_faults(self.param("faults"))
+        except FaultSpecError as exc:
+            raise SystemExit(f"{self.get_fully_qualified_name()}: parameter faults: {exc}") from None
+        self.faults_in = [received(specs, t, self.n) if t else None for t in topics]
         self._gate = self.create_timer(0.01, self.check_ready, clock=self.steady)
+        if self.param("autostart"):
+            self.trigger_configure()
+            self.trigger_activate()
 
+    def received_values(self, slot, k, values):
+        """The input values of tick k the law uses (after the injected faults of that input)."""
+        faults = self.faults_in[slot]
+        return values if faults is None else faults.receive(k, values)
+
+    # ---------------------------------------------------------------- lifecycle
+    def on_configure(self, state):
+        from rclpy.lifecycle import TransitionCallbackReturn
+        try:
+            self.spec, self.law = build_law(self, self.SECTION, self.make)
+        except (ValueError, KeyError) as exc:
+            self.get_logger().error(f"configure refused: {exc}")
+            return TransitionCallbackReturn.FAILURE
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_activate(self, state):
+        self.spec, self.law = build_law(self, self.SECTION, self.make)  # fresh: resets from its first input
+        self.inputs.clear()
+        self.computing = True
+        self.get_logger().info(f"active: {self.param('controller')}")
+        return super().on_activate(state)
+
+    def on_deactivate(self, state):
+        self.computing = False
+        self.inputs.clear()
+        return super().on_deactivate(state)
+
+    def on_cleanup(self, state):
+        from rclpy.lifecycle import TransitionCallbackReturn
+        self.law = None
+        return TransitionCallbackReturn.SUCCESS
+
+    def lifecycle_state(self):
+        return self._state_machine.current_state[1]
+
+    # ---------------------------------------------------------------- ticks
     def check_parameter_change(self, changes):
         return self.swap.check(changes)
 
@@ -128,7 +214,22 @@ class ControllerPlumbing:
             self.process()
 
     def on_input(self, slot, msg):
-        self.inputs.put(self.msgs.tick(msg), slot, msg)
+        k = self.msgs.tick(msg)
+        if not self.computing:
+            if k >= self.n:  # a set that is not running still ends with the run
+                self.finish()
+            return
+        if not self.inputs.put(k, slot, msg):
+            if slot == 1:
+                self.late_second_input(k)
+            return
         if self.ready:
             self.process()
 
+    def late_second_input(self, k):
+        """The second input of a tick that was computed without it came after all."""
+
+    def status(self):
+        level, message, values = super().status()
+        values.update(lifecycle=self.lifecycle_state(), controller=self.param("controller"))
+        return level, message, values

@@ -1,13 +1,16 @@
 """ROS 2 node `body_controller`: the upper level. /body/odom + /body/accel of tick k -> one
-`body_law.step` -> /<c>/requested_force (F_r, F_r') for each corner, stamped t_k."""
+`body_law.step` -> <set>/<c>/requested_force (F_r, F_r') for each corner, stamped t_k.
+
+A managed (lifecycle) node; in the root namespace for the set under test, in /<set> for a
+hot-standby set (its requested forces then go to that set's strut controllers only)."""
 
 import sys
 
 from suspension_sil import topics as T
-from suspension_sil.rosnode import GraphNode, LocalParam, main_for
+from suspension_sil.rosnode import LifecycleGraphNode, LocalParam, main_for
 
 from . import registry
-from ._node_settings import ControllerPlumbing, LawSwap, build_law, chosen_controller, setting_params
+from ._node_settings import ControllerPlumbing, LawSwap, chosen_controller, lifecycle_params, setting_params
 from .settings import BODY_SECTION
 
 
@@ -16,7 +19,7 @@ def _node_class():
     from nav_msgs.msg import Odometry
     from sensor_msgs.msg import JointState
 
-    class BodyController(ControllerPlumbing, GraphNode()):
+    class BodyController(ControllerPlumbing, LifecycleGraphNode()):
         SECTION = BODY_SECTION
 
         def extra_parameters(self, config):
@@ -27,26 +30,27 @@ def _node_class():
             return [controller,
                     LocalParam("duration", 10.0, "simulated time of the run [s]", low=1e-6),
                     LocalParam("graph", T.node_keys(), "fully qualified names of the graph's nodes")] \
-                + setting_params(spec, BODY_SECTION, config)
+                + lifecycle_params() + setting_params(spec, BODY_SECTION, config)
 
         def __init__(self, args=None, cli_args=None):
             super().__init__("body_controller", args, cli_args)
             rate = self.config.shared["control_rate_hz"]
             self.n = int(round(self.param("duration") * rate))
             self.msgs = T.Messages(T.period_ns(rate))
-            make = lambda spec, model, s: spec.make_body_law(model, s, 1.0 / rate)  # noqa: E731
-            self.spec, self.law = build_law(self, BODY_SECTION, make)
-            self.swap = LawSwap(self, BODY_SECTION, make)
+            self.make = lambda spec, model, s: spec.make_body_law(model, s, 1.0 / rate)  # noqa: E731
+            self.swap = LawSwap(self, BODY_SECTION, self.make)
             graph = self.param("graph")
+            prefix = self.get_namespace().rstrip("/")
             qos = T.tick_qos()
             self.pubs = []
             for c in T.CORNERS:
-                name = T.corner_topic(c, T.REQUESTED_FORCE)
-                self.pubs.append((self.create_publisher(JointState, name, qos), T.subscriber_count(name, graph), name))
+                name = prefix + T.corner_topic(c, T.REQUESTED_FORCE)
+                self.pubs.append((self.create_lifecycle_publisher(JointState, name, qos),
+                                  T.subscriber_count(name, graph), name))
             self.create_subscription(Odometry, "/body/odom", lambda m: self.on_input(0, m), qos)
             self.create_subscription(AccelStamped, "/body/accel", lambda m: self.on_input(1, m), qos)
-            self.start_inputs()
             self._out = [JointState(name=["strut"]) for _ in T.CORNERS]
+            self.start_inputs(("/body/odom", "/body/accel"))
 
         def publishers_matched(self):
             return self.matched([(p, n) for p, n, _ in self.pubs])
@@ -54,7 +58,9 @@ def _node_class():
         def process(self):
             for k, odom, accel in self.inputs.complete():
                 self.law = self.swap.take(self.law)
-                force, rate = self.law.step(T.body_measurement(odom, accel))
+                body = T.body_measurement(self.received_values(0, k, T.odom_values(odom)),
+                                          self.received_values(1, k, T.accel_values(accel)))
+                force, rate = self.law.step(body)
                 for i, (pub, _, name) in enumerate(self.pubs):
                     pub.publish(self.msgs.requested_force(force[0, i], rate[0, i], k, self._out[i]))
                     self.count(name)

@@ -1,33 +1,55 @@
-"""ROS 2 node `strut_controller`, one per corner (namespace /fr, /fl, /rl or /rr): the lower level.
-<c>/strut_state (+ <c>/requested_force when the controller has a body law) of tick k -> one
-`strut_law.step` of a law built for this corner only -> <c>/valve_command stamped t_k."""
+"""ROS 2 node `strut_controller`, one per corner (namespace /<c> for the set under test,
+/<set>/<c> for a hot-standby set): the lower level. /<c>/strut_state (+ <set>/<c>/requested_force
+when the controller has a body law) of tick k -> one `strut_law.step` of a law built for this
+corner only -> <set>/<c>/valve_command stamped t_k.
+
+Without its body controller (no requested force within `request_timeout` of the strut state)
+the strut tracks the static force the body law requests at rest, not zero, until requested
+forces come again. A managed (lifecycle) node, see `_node_settings.ControllerPlumbing`."""
 
 import sys
 
+import numpy as np
+
 from suspension_plant.corners import CORNERS
 from suspension_sil import topics as T
-from suspension_sil.rosnode import GraphNode, LocalParam, main_for
+from suspension_sil.rosnode import LifecycleGraphNode, LocalParam, main_for
 
 from . import registry
-from ._node_settings import ControllerPlumbing, LawSwap, build_law, chosen_controller, setting_params
+from ._node_settings import ControllerPlumbing, LawSwap, chosen_controller, lifecycle_params, setting_params
 from .settings import STRUT_SECTION
+
+
+def static_request(config, controller, corner_index):
+    """(F_r (1, 1) [N], F_r' = 0 (1, 1)) the body law of `controller` requests of this corner with
+    the car at rest in its closed-loop equilibrium on a flat road."""
+    from suspension_sil.simulate import closed_loop_equilibrium
+    from .settings import BODY_SECTION, controller_model, own_settings
+    spec = registry.get(controller)
+    _, _, pose = closed_loop_equilibrium(config, controller)
+    body = config.nodes.get(BODY_SECTION, {})
+    law = spec.make_body_law(controller_model(config.shared, body), own_settings(body),
+                             1.0 / config.shared["control_rate_hz"])
+    return np.array([[law.rest_request(pose)[corner_index]]]), np.zeros((1, 1))
 
 
 def _node_class():
     from sensor_msgs.msg import JointState
 
-    class StrutController(ControllerPlumbing, GraphNode()):
+    class StrutController(ControllerPlumbing, LifecycleGraphNode()):
         SECTION = STRUT_SECTION
 
         def extra_parameters(self, config):
             name, controller = chosen_controller(self, "strut_controller")
-            ns = self.get_namespace().strip("/")
+            ns = self.get_namespace().rstrip("/").rsplit("/", 1)[-1]
             return [controller,
                     LocalParam("corner", ns if ns in CORNERS else "fr", "the corner this node serves "
-                               "(default: its namespace)", choices=CORNERS),
+                               "(default: the last part of its namespace)", choices=CORNERS),
                     LocalParam("duration", 10.0, "simulated time of the run [s]", low=1e-6),
+                    LocalParam("request_timeout", 0.2, "wall time a strut state waits for its requested force "
+                               "before the static force is used [s]", low=1e-3, high=60.0, read_only=False),
                     LocalParam("graph", T.node_keys(), "fully qualified names of the graph's nodes")] \
-                + setting_params(registry.get(name), STRUT_SECTION, config)
+                + lifecycle_params() + setting_params(registry.get(name), STRUT_SECTION, config)
 
         def __init__(self, args=None, cli_args=None):
             super().__init__("strut_controller", args, cli_args)
@@ -36,35 +58,74 @@ def _node_class():
             self.msgs = T.Messages(T.period_ns(rate))
             self.corner = self.param("corner")
             self.index = CORNERS.index(self.corner)
-            make = lambda spec, model, s: spec.make_strut_law(model, s, 1.0 / rate, (self.index,))  # noqa: E731
-            self.spec, self.law = build_law(self, STRUT_SECTION, make)
-            self.swap = LawSwap(self, STRUT_SECTION, make)
-            self.has_request = self.spec.body_law is not None
+            self.make = lambda spec, model, s: spec.make_strut_law(model, s, 1.0 / rate, (self.index,))  # noqa: E731
+            self.swap = LawSwap(self, STRUT_SECTION, self.make)
+            self.has_request = registry.get(self.param("controller")).body_law is not None
+            prefix = self.get_namespace().rstrip("/")
+            prefix = prefix[:-len(f"/{self.corner}")] if prefix.endswith(f"/{self.corner}") else prefix
             qos = T.tick_qos()
-            self.topic = T.corner_topic(self.corner, T.VALVE_COMMAND)
-            self.pub = self.create_publisher(JointState, self.topic, qos)
+            self.topic = prefix + T.corner_topic(self.corner, T.VALVE_COMMAND)
+            self.pub = self.create_lifecycle_publisher(JointState, self.topic, qos)
             self.wanted = T.subscriber_count(self.topic, self.param("graph"))
-            self.create_subscription(JointState, T.corner_topic(self.corner, T.STRUT_STATE),
-                                     lambda m: self.on_input(0, m), qos)
+            state_topic = T.corner_topic(self.corner, T.STRUT_STATE)
+            request_topic = prefix + T.corner_topic(self.corner, T.REQUESTED_FORCE) if self.has_request else None
+            self.create_subscription(JointState, state_topic, lambda m: self.on_input(0, m), qos)
             if self.has_request:
-                self.create_subscription(JointState, T.corner_topic(self.corner, T.REQUESTED_FORCE),
-                                         lambda m: self.on_input(1, m), qos)
-            self.start_inputs(needed=self.has_request)
+                self.create_subscription(JointState, request_topic, lambda m: self.on_input(1, m), qos)
             self._out = JointState(name=["valve"])
+            self.body_lost = False
+            self.static_ticks = 0
+            self._static = None
+            self.start_inputs((state_topic, request_topic), needed=self.has_request)
+            if self.has_request:
+                self.create_timer(0.01, self.process, clock=self.steady)
 
         def publishers_matched(self):
             return self.matched([(self.pub, self.wanted)])
 
+        def requested(self, k, request):
+            """(F_r, F_r') (1, 1) of tick k: the body controller's, or the static one without it."""
+            if not self.has_request:
+                return None, None
+            if request is None:
+                if not self.body_lost:
+                    self.body_lost = True
+                    self.get_logger().warning(f"no requested force at t = {k * self.msgs.dt_ns * 1e-9:.4f} s: "
+                                              "holding the static force")
+                    self.publish_diagnostics()
+                if self._static is None:
+                    self._static = static_request(self.config, self.param("controller"), self.index)
+                self.static_ticks += 1
+                return self._static
+            values = self.received_values(1, k, T.requested_values(request))
+            return values[:1].reshape(1, 1), values[1:].reshape(1, 1)
+
+        def late_second_input(self, k):
+            if self.body_lost:  # the body controller speaks again: wait for it from the next tick on
+                self.body_lost = False
+                self.get_logger().info("requested forces are back")
+                self.publish_diagnostics()
+
         def process(self):
-            for k, state, request in self.inputs.complete():
-                strut = T.strut_measurement(state, self.index)
-                force, rate = T.requested(request) if self.has_request else (None, None)
+            if not (self.ready and self.computing):
+                return
+            without = self.body_lost or self.inputs.first_only_age() > self.param("request_timeout")
+            for k, state, request in self.inputs.complete(without_second=without):
+                strut = T.strut_measurement(self.received_values(0, k, T.strut_values(state)), self.index)
+                force, rate = self.requested(k, request)
                 self.law = self.swap.take(self.law)
                 u = self.law.step(strut, force, rate)
                 self.pub.publish(self.msgs.valve_command(u[0, 0], k, self._out))
                 self.count(self.topic)
                 if k >= self.n:
                     self.finish()
+
+        def status(self):
+            level, message, values = super().status()
+            values.update(static_force_ticks=self.static_ticks, body_lost=self.body_lost)
+            if self.body_lost and level == 0:
+                level, message = 1, "no requested force: holding the static force"
+            return level, message, values
 
     return StrutController
 

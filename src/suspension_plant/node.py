@@ -4,14 +4,29 @@ Active plant (namespace /): the clock master. It publishes the outputs at t_k (/
 /body/accel, /<c>/strut_state, /plant/corners) and /clock t_k, then steps to t_k+1 with the
 valve commands stamped t_k held over the period and the road moving to sample k+1.
 
-Lockstep (default): it steps when it holds (1) the command stamped t_k of every corner that is
-not passive, (2) road sample k+1, (3) an acknowledgement from the recorder of tick k - recorder_lag
-or later. A corner whose command does not come within `command_timeout` [s] holds its last
-command for that tick; after `missing_ticks_passive` such ticks in a row its valve is closed
-(u = 0) and it is no longer waited for until it speaks again. Each outage is a fault interval.
+Controller sets. Every set of controller nodes in the graph (the set under test in /, hot
+standbys in /<set>) sends its valve commands to the plant, which applies those of one set, the
+selected one (`controller_set`), at each tick: a swap (setting `controller_set` at run time, or
+`swap_at`) takes effect at one tick boundary, and is published on /controller_swap stamped with
+the first tick of the new set. Lockstep never applies a tick with commands from two sets or none.
+
+Lockstep (default): it steps when it holds (1) the command stamped t_k of every corner of the
+selected set that is not passive, (2) road sample k+1, (3) an acknowledgement from the recorder
+of tick k - recorder_lag or later, (4) the commands of every standby set up to tick
+k - standby_lag (so a standby drops nothing and stays deterministic; one silent for
+`command_timeout` is no longer waited for and cannot be selected until it catches up). Tick 0
+waits for every set. A corner whose command does not come within `command_timeout` [s] holds its
+last command for that tick; after `missing_ticks_passive` such ticks in a row its valve is closed
+(u = 0) and it is no longer waited for until it speaks again.
 
 Real time (`realtime: true`): the plant steps on a steady-clock timer at the control period with
-the latest commands, counting late and missing commands, jitter and deadline misses.
+the latest commands, counting late and missing commands, jitter and deadline misses; a corner
+whose latest command is older than `command_stale_time` [s] (steady clock) is passive.
+
+Watchdog, both modes: a command that is NaN, infinite or beyond `plausible_flow_factor` x u_max
+closes the valve for that tick (a command above u_max merely saturates, counted by the plant).
+Each outage is a fault interval {corner, kind (held, passive, invalid, implausible), start, end},
+and each change is said on /diagnostics at once.
 
 Passive twin (`passive: true`, namespace /passive): valves closed (u = 0), same initial state
 as the active plant (the closed-loop equilibrium of `controller` on the first road sample),
@@ -63,6 +78,17 @@ def _node_class():
                 LocalParam("input_timeout", 10.0, "wall time without road sample or recorder progress after "
                            "which the run fails [s]", low=0.1, high=3600.0, read_only=False),
                 LocalParam("graph", T.node_keys(), "fully qualified names of the graph's nodes"),
+                LocalParam("controller_set", "", "the controller set whose commands are applied ('': the set "
+                           "under test, named by `controller`); set at run time: a swap at the next tick boundary",
+                           read_only=False),
+                LocalParam("swap_at", "", "scheduled swaps, ';'-separated T:SET (sim time [s], set name)"),
+                LocalParam("standby_lag", 20, "lockstep: ticks a standby set may lag behind [-]", low=1, high=400),
+                LocalParam("command_stale_time", 0.05, "real time: age of the latest command after which a corner "
+                           "is passive [s] (steady clock)", low=1e-4, high=60.0, read_only=False),
+                LocalParam("plausible_flow_factor", 10.0, "a command beyond this times u_max (or NaN, infinite) "
+                           "closes the valve [-]", low=1.0, high=1e6, read_only=False),
+                LocalParam("faults", "", "injected faults of received valve commands, ';'-separated specs "
+                           "(suspension_sil.fault_injection)"),
             )
 
         def __init__(self, args=None, cli_args=None):
@@ -92,9 +118,7 @@ def _node_class():
                 self.odom_pub = pub(Odometry, T.BODY_ODOM)
                 self.strut_pubs = [pub(JointState, f"{c}/{T.STRUT_STATE}") for c in CORNERS]
                 self.corners_pub = pub(JointState, T.PLANT_CORNERS)
-                for i, c in enumerate(CORNERS):
-                    self.create_subscription(JointState, f"{c}/{T.VALVE_COMMAND}",
-                                             lambda msg, i=i: self.on_command(i, msg), qos)
+                self._command_inputs(graph, qos)
                 self.wait_recorder = "/metrics" in graph and not self.realtime and self.param("recorder_lag") > 0
                 if self.wait_recorder:
                     self.create_subscription(Header, T.RECORDER_ACK, self.on_ack, T.status_qos())
@@ -109,15 +133,6 @@ def _node_class():
             self.k = 0
             self.clock_tick = -1
             self.acked = -1
-            self.cmd_tick = [-1] * 4
-            self.cmd_flow = [0.0] * 4      # last command received (held on a missing tick)
-            self.received = {c: 0 for c in CORNERS}
-            self.missing = [0] * 4
-            self.corner_passive = [False] * 4
-            self.open_fault = [None] * 4
-            self.faults = []
-            self.late = [0] * 4
-            self.missed = [0] * 4
             self.wait_since = time.monotonic()
             self.input_since = time.monotonic()
             self.timed_out = False
@@ -130,24 +145,50 @@ def _node_class():
             self._timer = self.create_timer(0.005, self.on_timer, clock=self.steady)
             self._rt_timer = None
 
+        def _command_inputs(self, graph, qos):
+            """Subscriptions to every controller set's valve commands, the selector, the swap plan."""
+            from suspension_sil.fault_injection import FaultSpecError, parse_faults, received
+            from .command_selector import CommandSelector
+            sets = T.controller_sets(graph)
+            names = [self.param("controller")] + [prefix.strip("/") for prefix, _ in sets[1:]]
+            try:
+                specs = parse_faults(self.param("faults"))
+                self.selector = CommandSelector(names, self.param("controller_set") or names[0], self.dt,
+                                                self.config.shared["valve.max_flow"], self.realtime)
+                self.schedule = swap_schedule(self.param("swap_at"), names, self.dt)
+            except (FaultSpecError, ValueError) as exc:
+                raise SystemExit(f"{self.get_fully_qualified_name()}: {exc}") from None
+            self._sync_selector()
+            self.command_faults = {}
+            for j, (prefix, _) in enumerate(sets):
+                for i, c in enumerate(CORNERS):
+                    topic = prefix + T.corner_topic(c, T.VALVE_COMMAND)
+                    self.command_faults[j, i] = received(specs, topic, self.n)
+                    self.create_subscription(JointState, topic, lambda msg, j=j, i=i: self.on_command(j, i, msg), qos)
+            from diagnostic_msgs.msg import DiagnosticArray
+            self.swap_pub = self.create_publisher(DiagnosticArray, T.CONTROLLER_SWAP, T.status_qos()) \
+                if len(sets) > 1 else None
+
+        def _sync_selector(self):
+            sel = self.selector
+            sel.missing_ticks_passive = self.param("missing_ticks_passive")
+            sel.stale_time = self.param("command_stale_time")
+            sel.plausible_factor = self.param("plausible_flow_factor")
+            sel.standby_lag = self.param("standby_lag")
+
         # ---------------------------------------------------------------- inputs
         def on_road(self, msg):
             self.road[self.msgs.tick(msg)] = np.array(msg.position, dtype=float)
             self.input_since = time.monotonic()
             self.advance()
 
-        def on_command(self, i, msg):
+        def on_command(self, j, i, msg):
             k = self.msgs.tick(msg)
-            self.received[CORNERS[i]] += 1
-            if k > self.cmd_tick[i]:
-                self.cmd_tick[i] = k
-                self.cmd_flow[i] = T.valve_flow(msg)
-            if self.plant is not None and k < self.k:
-                self.late[i] += 1
-            if self.corner_passive[i]:  # it speaks again: waited for from now on
-                self.corner_passive[i] = False
-                self.missing[i] = 0
-                self._close_fault(i)
+            flow = T.valve_flow(msg)
+            faults = self.command_faults[j, i]
+            if faults is not None:
+                flow = float(faults.receive(k, (flow,))[0])
+            self.selector.receive(j, i, k, flow, time.monotonic(), self.k if self.plant is not None else 0)
             if not self.realtime:
                 self.advance()
 
@@ -164,6 +205,7 @@ def _node_class():
             if not self.ready:
                 if self.matched(self.pubs.values()):
                     self.ready = True
+                    self.input_since = time.monotonic()  # the inputs' silence counts from here, not from start
                 self.advance()
                 return
             if self.plant is None or self.finished:
@@ -173,9 +215,15 @@ def _node_class():
             now = time.monotonic()
             timeout = self.param("startup_timeout" if self.k == 0 else "command_timeout")
             if not self.is_passive and now - self.wait_since > timeout:
-                self.timed_out = True
+                lagging = self.selector.lagging_standby(self.k)
+                if lagging and not self.realtime:
+                    self.get_logger().warning("standby set(s) " + ", ".join(self.selector.sets[j] for j in lagging)
+                                              + f" silent for {timeout:g} s: no longer waited for")
+                    self.selector.give_up(lagging)
+                else:
+                    self.timed_out = True
             waiting_on = self.waiting_on()
-            if waiting_on and waiting_on != "commands":
+            if waiting_on and waiting_on != "commands" and not waiting_on.startswith("standby"):
                 self._check_input(waiting_on)
             self.advance()
 
@@ -197,10 +245,12 @@ def _node_class():
                        "(is metrics running?)"
             if not self.realtime and not self.timed_out and self._missing_corners():
                 return "commands"
+            if not self.realtime and self.selector.lagging_standby(k):
+                return "standby commands"
             return None
 
         def _missing_corners(self):
-            return [i for i in range(4) if not self.corner_passive[i] and self.cmd_tick[i] != self.k]
+            return self.selector.missing_corners(self.k, every_set=self.k == 0)
 
         def advance(self):
             if not self.ready or self.finished:
@@ -233,46 +283,52 @@ def _node_class():
             self.plant = Plant(P.pack(self.config.shared), x0, f0, self.road[0][None], self.dt,
                                self.config.nodes["plant"]["substeps"])
             self.wall_start = self.wait_since = time.monotonic()
+            self._scheduled_swap()
             self.publish_outputs()
 
         def _commands(self):
             """The valve commands (1, 4) held over [t_k, t_k+1], with the fault bookkeeping."""
-            u = self._u
             if self.is_passive:
-                return u
-            k = self.k
-            for i in range(4):
-                if self.corner_passive[i]:
-                    u[0, i] = 0.0
-                    self.open_fault[i]["end"] = k * self.dt
-                elif self.cmd_tick[i] == k:
-                    u[0, i] = self.cmd_flow[i]
-                    if self.missing[i]:
-                        self.missing[i] = 0
-                        self._close_fault(i)
-                else:
-                    self.missed[i] += 1
-                    self.missing[i] += 1
-                    if self.missing[i] > self.param("missing_ticks_passive"):
-                        self._close_fault(i)
-                        self.corner_passive[i] = True
-                        self._open_fault(i, "passive")
-                        u[0, i] = 0.0
-                    else:
-                        if self.open_fault[i] is None:
-                            self._open_fault(i, "held")
-                        self.open_fault[i]["end"] = k * self.dt
-                        u[0, i] = self.cmd_flow[i]
-            return u
+                return self._u
+            sel = self.selector
+            sel.apply(self.k, time.monotonic(), self._u)
+            if sel.applied_swap is not None:
+                self._publish_swap(sel.applied_swap)
+            if sel.changed:
+                sel.changed = False
+                for f in sel.open_faults():
+                    self.get_logger().warning(f)
+                self.publish_diagnostics()
+            return self._u
 
-        def _open_fault(self, i, kind):
-            t = self.k * self.dt
-            self.open_fault[i] = {"corner": CORNERS[i], "kind": kind, "start": t, "end": t}
-            self.faults.append(self.open_fault[i])
-            self.get_logger().warning(f"corner {CORNERS[i]}: {kind} from t = {t:.4f} s")
+        def _publish_swap(self, event):
+            DiagnosticArray, DiagnosticStatus, KeyValue = self._diag_types
+            self.get_logger().info(f"swap {event['from']} -> {event['to']} at t = {event['t']:.4f} s")
+            st = DiagnosticStatus(level=bytes([0]), name=self.get_fully_qualified_name(), hardware_id="suspension_sil",
+                                  message=f"{event['from']} -> {event['to']}",
+                                  values=[KeyValue(key=key, value=json.dumps(v)) for key, v in event.items()])
+            arr = DiagnosticArray(status=[st])
+            T.tick_stamp(arr.header.stamp, event["tick"], self.dt_ns)
+            self.swap_pub.publish(arr)
+            self.count(T.CONTROLLER_SWAP)
+            self.publish_diagnostics()
 
-        def _close_fault(self, i):
-            self.open_fault[i] = None
+        def check_parameter_change(self, changes):
+            name = changes.get("controller_set")
+            if name is None or getattr(self, "selector", None) is None:
+                return None
+            name = name or self.selector.sets[0]
+            return self.selector.refusal(name, self.k, time.monotonic())
+
+        def _after_set(self, parameters):
+            super()._after_set(parameters)
+            if getattr(self, "selector", None) is None:
+                return
+            self._sync_selector()
+            for p in parameters:
+                if p.name == "controller_set":  # checked: the swap applies from the tick not yet applied
+                    self.selector.swap(p.value or self.selector.sets[0], self.k)
+                    self.advance()
 
         def _step(self):
             k = self.k
@@ -284,7 +340,18 @@ def _node_class():
             self.k = k + 1
             self.timed_out = False
             self.wait_since = time.monotonic()
+            self._scheduled_swap()
             self.publish_outputs()
+
+        def _scheduled_swap(self):
+            # before the tick's outputs go out: lockstep then waits for the new set's commands of it
+            if not self.is_passive and self.schedule and self.schedule[0][0] <= self.k:
+                name = self.schedule.pop(0)[1]
+                reason = self.selector.refusal(name, self.k, time.monotonic())
+                if reason:
+                    self.get_logger().error(f"scheduled swap at t = {self.k * self.dt:.4f} s refused: {reason}")
+                else:
+                    self.selector.swap(name, self.k)
 
         def publish_outputs(self):
             y, k, o, msgs = self.plant.outputs[0], self.k, self._out, self.msgs
@@ -344,9 +411,13 @@ def _node_class():
                 values.update(liftoff_time_s=c[0].tolist(), bump_stop_time_s=c[1].tolist(),
                               valve_saturated_ticks=[int(v) for v in c[2]],
                               static_force=np.asarray(self.static_force).ravel().tolist())
+            faults = []
             if not self.is_passive:
-                values.update(received=self.received, faults=self.faults, missed_commands=dict(zip(CORNERS, self.missed)),
-                              late_commands=dict(zip(CORNERS, self.late)))
+                sel = self.selector
+                faults = sel.faults
+                values.update(received=sel.received, faults=faults, swaps=sel.swaps, controller_set=sel.selected_name,
+                              missed_commands=dict(zip(CORNERS, sel.missed)),
+                              late_commands=dict(zip(CORNERS, sel.late)))
             if self.wall_start is not None:
                 wall = (self.wall_end or time.monotonic()) - self.wall_start
                 values["wall_time_s"] = wall
@@ -355,11 +426,32 @@ def _node_class():
                 j = np.abs(np.array(self.jitter))
                 values.update(jitter_mean_s=float(np.mean(j)), jitter_p99_s=float(np.percentile(j, 99)),
                               jitter_max_s=float(np.max(j)), deadline_misses=self.deadline_misses)
-            level = 1 if self.faults else 0
+            level = 1 if faults else 0
             msg = "finished" if self.finished else f"t = {self.k * self.dt:.3f} s"
+            open_faults = [] if self.is_passive else self.selector.open_faults()
+            if open_faults:
+                msg += "; " + "; ".join(open_faults)
             return level, msg, values
 
     return PlantNode
+
+
+def swap_schedule(text, sets, dt):
+    """[(tick, set name)] of a `swap_at` value 'T:SET;T:SET' (sim time [s]), in time order;
+    ValueError naming a bad entry."""
+    out = []
+    for item in (part.strip() for part in text.split(";")):
+        if not item:
+            continue
+        t, sep, name = item.partition(":")
+        try:
+            tick = int(round(float(t) / dt))
+        except ValueError:
+            tick = -1
+        if not sep or tick < 0 or name not in sets:
+            raise ValueError(f"swap_at {item!r}: expected T:SET with T >= 0 [s] and SET one of {', '.join(sets)}")
+        out.append((tick, name))
+    return sorted(out)
 
 
 def main(args=None):

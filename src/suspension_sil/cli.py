@@ -11,7 +11,7 @@ from suspension_plant.plant import PlantFault
 from .config import ConfigError
 from .simulate import NoEquilibrium
 
-COMMANDS = ("simulate", "sweep", "stability", "run", "bag")
+COMMANDS = ("simulate", "sweep", "stability", "run", "swap", "bag")
 
 
 def main(argv=None):

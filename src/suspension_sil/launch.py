@@ -50,12 +50,24 @@ def _quote(text):
     return "'" + str(text).replace("'", "''") + "'"
 
 
-def graph_plan(controller, duration, params_file, bag_path, realtime=False, command_line="", extra=()):
-    """The nodes of a run and their --ros-args. `extra`: (fqn, ["-p", "k:=v", ...]) additions."""
-    has_body = registry.get(controller).body_law is not None
-    graph = T.node_keys(has_body)
+def graph_plan(controller, duration, params_file, bag_path, realtime=False, command_line="", extra=(),
+               standby=(), swap_at=(), faults=()):
+    """The nodes of a run and their --ros-args. `extra`: (fqn, ["-p", "k:=v", ...]) additions;
+    `standby`: controller names of hot-standby sets (nodes under /<name>); `swap_at`: (t [s], set
+    name) swaps the plant makes; `faults`: fault-injection specs (`fault_injection`) for every
+    receiving node."""
+    has_body = lambda name: registry.get(name).body_law is not None  # noqa: E731
+    standby = [s for s in dict.fromkeys(standby) if s != controller]
+    sets = set(standby) | {controller}
+    for _, name in swap_at:
+        if name not in sets:
+            raise ValueError(f"swap to {name!r}: no such controller set (sets: {', '.join(sorted(sets))}); "
+                             "start it with --standby")
+    graph = T.node_keys(has_body(controller), [(name, has_body(name)) for name in standby])
     graph_arg = "graph:=[" + ", ".join(_quote(g) for g in graph) + "]"
     common = ["--params-file", str(params_file), "-p", f"duration:={float(duration)!r}", "-p", graph_arg]
+    if faults:
+        common += ["-p", f"faults:={_quote(';'.join(faults))}"]
     plan = []
 
     def add(name, ns, module_key, params=()):
@@ -69,12 +81,15 @@ def graph_plan(controller, duration, params_file, bag_path, realtime=False, comm
         plan.append(NodeSpec(fqn, MODULES[module_key], args))
 
     add("road_generator", "/", "road_generator")
-    add("plant", "/", "plant", [f"controller:={controller}", f"realtime:={'true' if realtime else 'false'}"])
+    swaps = ";".join(f"{float(t)!r}:{name}" for t, name in swap_at)
+    add("plant", "/", "plant", [f"controller:={controller}", f"realtime:={'true' if realtime else 'false'}"]
+        + ([f"swap_at:={_quote(swaps)}"] if swaps else []))
     add("plant", T.PASSIVE_NS, "plant", [f"controller:={controller}", "passive:=true"])
-    if has_body:
-        add("body_controller", "/", "body_controller", [f"controller:={controller}"])
-    for c in CORNERS:
-        add("strut_controller", f"/{c}", "strut_controller", [f"controller:={controller}", f"corner:={c}"])
+    for name, ns in [(controller, "/")] + [(name, f"/{name}") for name in standby]:
+        if has_body(name):
+            add("body_controller", ns, "body_controller", [f"controller:={name}"])
+        for c in CORNERS:
+            add("strut_controller", f"{ns.rstrip('/')}/{c}", "strut_controller", [f"controller:={name}", f"corner:={c}"])
     add("metrics", "/", "metrics", [f"out:={_quote(bag_path)}", f"controller:={controller}",
                                     f"mode:={'realtime' if realtime else 'lockstep'}",
                                     f"command_line:={_quote(command_line)}"])

@@ -1,5 +1,7 @@
 """The report of a graph run, computed from its bag exactly as `simulate.evaluate` computes it
-from the batch traces: Trace of the active and the passive plant -> `compute_metrics`."""
+from the batch traces: Trace of the active and the passive plant -> `compute_metrics`. A run with
+controller swaps also gets `swaps` (from /controller_swap) and `segments`, the metrics between
+consecutive swaps."""
 
 import json
 
@@ -24,7 +26,7 @@ def read_traces(bag, config, n):
     dt_ns = T.period_ns(config.shared["control_rate_hz"])
     nan = lambda *shape: np.full((n + 1,) + shape, np.nan)  # noqa: E731
     tr = {"heave_acc": nan(), "roll_acc": nan(), "pitch_acc": nan(), "stroke": nan(4), "cylinder_pressure": nan(4),
-          "tyre_force": nan(4), "valve_flow": nan(4), "passive_acc": nan(3)}
+          "tyre_force": nan(4), "valve_flow": nan(4), "passive_acc": nan(3), "strut_force": nan(4)}
     statuses = {}
     wanted = ["/body/accel", PASSIVE_ACCEL, "/plant/corners", T.DIAGNOSTICS] + \
         [T.corner_topic(c, T.STRUT_STATE) for c in CORNERS]
@@ -50,7 +52,16 @@ def read_traces(bag, config, n):
             i = CORNERS.index(m.topic.split("/")[1])
             tr["stroke"][k, i] = msg.position[0]
             tr["cylinder_pressure"][k, i] = msg.position[1]
+            tr["strut_force"][k, i] = msg.effort[0]
     return tr, statuses
+
+
+def read_swaps(bag):
+    """The swap events of /controller_swap, in tick order: [{"t", "from", "to", "tick", "gap_s"}]."""
+    if T.CONTROLLER_SWAP not in bag_info(bag)["topics"]:
+        return []
+    events = [T.diagnostic_status(st)[2] for m in read_messages(bag, [T.CONTROLLER_SWAP]) for st in m.message.status]
+    return sorted(events, key=lambda e: e["tick"])
 
 
 def _finite(tr, name, topic):
@@ -66,6 +77,7 @@ def build_report(bag, config, controller, mode, nodes, duration):
     dt = 1.0 / rate
     n = int(round(duration * rate))
     tr, statuses = read_traces(bag, config, n)
+    swaps = read_swaps(bag)
     plant = statuses.get("/plant", {}).get("values", {})
     if not plant.get("finished"):
         raise ReportError("the bag holds no final status of /plant: the run did not complete")
@@ -78,7 +90,10 @@ def build_report(bag, config, controller, mode, nodes, duration):
     zeros = np.zeros((n, 4))
     passive = Trace(dt, pa[:, 0], pa[:, 1], pa[:, 2], zeros, zeros, zeros, zeros)
     static_tyre = np.array(plant["static_force"]) + p[P.WHEEL_MASS] * p[P.GRAVITY]
-    result = compute_metrics(active, passive, p[P.STROKE_MAX], static_tyre, config.nodes["metrics"]["warmup"])
+    warmup = config.nodes["metrics"]["warmup"]
+    result = compute_metrics(active, passive, p[P.STROKE_MAX], static_tyre, warmup)
+    segments = swap_segments(active, passive, swaps, controller, n, dt, warmup,
+                             lambda a, b, w: compute_metrics(a, b, p[P.STROKE_MAX], static_tyre, w))
 
     info = bag_info(bag)
     meta = read_metadata(bag).get("suspension_sil", {})
@@ -107,8 +122,37 @@ def build_report(bag, config, controller, mode, nodes, duration):
     return {"controller": controller, "mode": mode, "duration_s": duration, **result,
             "real_time_factor": plant.get("real_time_factor"), "timing": timing,
             "faults": plant.get("faults", []), "nodes": list(nodes), "topics": topics,
+            "swaps": [{"t": e["t"], "from": e["from"], "to": e["to"]} for e in swaps], "segments": segments,
+            "swap_gaps_s": [e.get("gap_s") for e in swaps],
             "node_status": {k: {"level": v["level"], "message": v["message"]} for k, v in statuses.items()},
             "traces": tr}
+
+
+#: metrics the plant counts over the whole run only (not per segment)
+WHOLE_RUN = ("liftoff_time_s", "bump_stop_time_s", "valve_saturated_ticks")
+
+
+def swap_segments(active, passive, swaps, controller, n, dt, warmup, metrics):
+    """The metrics of each stretch between swaps: [{"controller", "start", "end", "Jc", "Ja",
+    "metrics"}] ([] without swaps). A swap at tick s applies from [t_s, t_s+1] on, so its effect
+    shows from sample s (tick s + 1); the first stretch skips the warm-up, the others do not."""
+    if not swaps:
+        return []
+    bounds = [0] + [min(max(e["tick"], 0), n) for e in swaps] + [n]
+    names = [controller] + [e["to"] for e in swaps]
+    out = []
+    for (a, b), name in zip(zip(bounds, bounds[1:]), names):
+        w = warmup if a == 0 else 0.0
+        if (b - a) * dt <= w:
+            continue
+        cut = lambda tr: Trace(dt, *(getattr(tr, f)[a:b] for f in _SAMPLED))  # noqa: E731
+        result = metrics(cut(active), cut(passive), w)
+        out.append({"controller": name, "start": a * dt, "end": b * dt, "Jc": result["Jc"], "Ja": result["Ja"],
+                    "metrics": {k: v for k, v in result["metrics"].items() if k not in WHOLE_RUN}})
+    return out
+
+
+_SAMPLED = ("heave_acc", "roll_acc", "pitch_acc", "stroke", "tyre_force", "cylinder_pressure", "valve_flow")
 
 
 def report_figure(report, path, title):

@@ -318,6 +318,18 @@ def GraphNode():
     return _GRAPH_NODE
 
 
+_LIFECYCLE_GRAPH_NODE = None
+
+
+def LifecycleGraphNode():
+    """The GraphNode base class on rclpy's LifecycleNode (managed nodes: the controllers)."""
+    global _LIFECYCLE_GRAPH_NODE
+    if _LIFECYCLE_GRAPH_NODE is None:
+        from rclpy.lifecycle import LifecycleNode
+        _LIFECYCLE_GRAPH_NODE = make_graph_node(LifecycleNode)
+    return _LIFECYCLE_GRAPH_NODE
+
+
 def ignore_keyboard_interrupt():
     """Before rclpy.init: let SIGINT stop the process through rclpy's own handler only (it shuts
     the context down and `spin` returns), not also as a KeyboardInterrupt, which Python raises

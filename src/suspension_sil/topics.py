@@ -38,6 +38,7 @@ ROAD = "/road"
 DIAGNOSTICS = "/diagnostics"
 RECORDER_ACK = "/metrics/ack"
 COMFORT = "/metrics/comfort"
+CONTROLLER_SWAP = "/controller_swap"
 PASSIVE_NS = "/passive"
 # relative names: resolved in the node's namespace ("/" for the active plant, "/passive" for the twin,
 # "/<corner>" for a strut node)
@@ -114,24 +115,39 @@ class Topic:
         return "reliable, volatile, keep last 500" if self.per_tick else "reliable, volatile, keep last 100"
 
 
-def node_keys(controller_has_body=True):
-    """Fully qualified names of the nodes of a graph (the `graph` parameter every node gets)."""
+def node_keys(controller_has_body=True, standby=()):
+    """Fully qualified names of the nodes of a graph (the `graph` parameter every node gets).
+    `standby`: (set name, has body law) of each hot-standby controller set, whose nodes live under
+    /<set> (/<set>/body_controller, /<set>/<c>/strut_controller); the set under test is in /."""
     nodes = ["/road_generator", "/plant", f"{PASSIVE_NS}/plant"]
-    if controller_has_body:
-        nodes.append("/body_controller")
-    nodes += [f"/{c}/strut_controller" for c in CORNERS]
+    for prefix, body in [("", controller_has_body)] + [(f"/{name}", b) for name, b in standby]:
+        if body:
+            nodes.append(f"{prefix}/body_controller")
+        nodes += [f"{prefix}/{c}/strut_controller" for c in CORNERS]
     nodes.append("/metrics")
     return nodes
+
+
+def controller_sets(graph):
+    """[(prefix, has body law)] of the controller sets of a graph, the root set ("") first: a set
+    is the strut controllers under one namespace prefix ("" or "/<set>")."""
+    prefixes = []
+    for g in graph:
+        for c in CORNERS:
+            suffix = f"/{c}/strut_controller"
+            if g.endswith(suffix) and g[:-len(suffix)] not in prefixes:
+                prefixes.append(g[:-len(suffix)])
+    return [(p, f"{p}/body_controller" in graph) for p in prefixes]
 
 
 def topics(graph=None):
     """The topic table of a graph (list of Topic), given the node names it runs (default: the full
     graph of a controller with a body law)."""
     graph = list(graph or node_keys())
-    body = "/body_controller" in graph
+    sets = controller_sets(graph)
+    bodies = [f"{p}/body_controller" for p, body in sets if body]
     passive = f"{PASSIVE_NS}/plant" in graph
     rec = ["/metrics"] if "/metrics" in graph else []
-    struts = [f"/{c}/strut_controller" for c in CORNERS]
     table = [
         Topic(CLOCK, "rosgraph_msgs/msg/Clock", "/plant",
               tuple(["/road_generator"] + ([f"{PASSIVE_NS}/plant"] if passive else []) + rec),
@@ -139,35 +155,42 @@ def topics(graph=None):
         Topic(ROAD, "sensor_msgs/msg/JointState", "/road_generator",
               tuple(["/plant"] + ([f"{PASSIVE_NS}/plant"] if passive else []) + rec), "1 per tick",
               "name [fr, fl, rl, rr], position z_r [m] up, at the stamp's tick"),
-        Topic("/body/odom", "nav_msgs/msg/Odometry", "/plant", tuple((["/body_controller"] if body else []) + rec),
+        Topic("/body/odom", "nav_msgs/msg/Odometry", "/plant", tuple(bodies + rec),
               "1 per tick", "pose.position.z z_s [m]; orientation q(roll theta, pitch -phi) ; "
               "twist.linear.z z_s' [m/s], twist.angular.x theta' , .y -phi' [rad/s] (Euler-angle rates)"),
-        Topic("/body/accel", "geometry_msgs/msg/AccelStamped", "/plant",
-              tuple((["/body_controller"] if body else []) + rec), "1 per tick",
+        Topic("/body/accel", "geometry_msgs/msg/AccelStamped", "/plant", tuple(bodies + rec), "1 per tick",
               "linear.z z_s'' [m/s^2] (gravity balanced), angular.x theta'', .y -phi'' [rad/s^2]"),
     ]
     for c in CORNERS:
         table.append(Topic(corner_topic(c, STRUT_STATE), "sensor_msgs/msg/JointState", "/plant",
-                           tuple([f"/{c}/strut_controller"] + rec), "1 per tick",
+                           tuple([f"{p}/{c}/strut_controller" for p, _ in sets] + rec), "1 per tick",
                            "name [piston, cylinder, accumulator]; position [s_c m, p_c Pa, p_a Pa]; "
                            "velocity [s_c' m/s, nan, nan]; effort [F_s N (load cell), nan, nan]"))
     table.append(Topic(absolute("/", PLANT_CORNERS), "sensor_msgs/msg/JointState", "/plant", tuple(rec),
                        "1 per tick", "name [fr, fl, rl, rr]; position z_us [m]; velocity applied valve "
                        "flow u [m^3/s] (after dead zone, saturation); effort tyre force F_t [N]"))
-    if body:
+    for prefix, body in sets:
+        if body:
+            for c in CORNERS:
+                table.append(Topic(f"{prefix}{corner_topic(c, REQUESTED_FORCE)}", "sensor_msgs/msg/JointState",
+                                   f"{prefix}/body_controller", tuple([f"{prefix}/{c}/strut_controller"] + rec),
+                                   "1 per tick", "name [strut]; effort [F_r N]; velocity [F_r' N/s]"))
+    for prefix, _ in sets:
         for c in CORNERS:
-            table.append(Topic(corner_topic(c, REQUESTED_FORCE), "sensor_msgs/msg/JointState", "/body_controller",
-                               tuple([f"/{c}/strut_controller"] + rec), "1 per tick",
-                               "name [strut]; effort [F_r N]; velocity [F_r' N/s]"))
-    for c in CORNERS:
-        table.append(Topic(corner_topic(c, VALVE_COMMAND), "sensor_msgs/msg/JointState", f"/{c}/strut_controller",
-                           tuple(["/plant"] + rec), "1 per tick", "name [valve]; velocity [u commanded m^3/s]"))
+            table.append(Topic(f"{prefix}{corner_topic(c, VALVE_COMMAND)}", "sensor_msgs/msg/JointState",
+                               f"{prefix}/{c}/strut_controller", tuple(["/plant"] + rec), "1 per tick",
+                               "name [valve]; velocity [u commanded m^3/s]"
+                               + ("; hot standby: applied only while its set is selected" if prefix else "")))
     if passive:
         table.append(Topic(absolute(PASSIVE_NS, BODY_ACCEL), "geometry_msgs/msg/AccelStamped",
                            f"{PASSIVE_NS}/plant", tuple(rec), "1 per tick",
                            "as /body/accel, passive twin (u = 0)"))
     table.append(Topic(DIAGNOSTICS, "diagnostic_msgs/msg/DiagnosticArray", "every node", tuple(rec),
-                       "1 Hz + start + final", "KeyValue strings (JSON)", per_tick=False))
+                       "1 Hz + start + final + each fault change", "KeyValue strings (JSON)", per_tick=False))
+    if len(sets) > 1:
+        table.append(Topic(CONTROLLER_SWAP, "diagnostic_msgs/msg/DiagnosticArray", "/plant", tuple(rec),
+                           "1 per swap", "stamp = swap tick t_k (first tick of the new set); status name "
+                           "/plant, values from, to, tick, gap_s", per_tick=False))
     if rec:
         table.append(Topic(RECORDER_ACK, "std_msgs/msg/Header", "/metrics", ("/plant",),
                            "every ack_every (5) ticks + 50 Hz when changed", "stamp = last tick recorded on every "
@@ -325,29 +348,40 @@ class Messages:
         return stamp_tick(msg.header.stamp, self.dt_ns)
 
 
-def body_measurement(odom, accel):
-    """BodyMeasurement (B = 1, core signs) of an Odometry and an AccelStamped."""
-    from suspension_controller.signals import BodyMeasurement
+def odom_values(odom):
+    """(heave, roll, pitch, their rates) (6,) in core signs of an Odometry."""
     o = odom.pose.pose.orientation
     roll, pitch_rep = roll_pitch_from_quaternion(o.x, o.y, o.z, o.w)
     tw = odom.twist.twist
-    a = accel.accel
-    values = (odom.pose.pose.position.z, roll, -pitch_rep, tw.linear.z, tw.angular.x, -tw.angular.y,
-              a.linear.z, a.angular.x, -a.angular.y)
-    return BodyMeasurement(*(np.array([v], dtype=float) for v in values))
+    return np.array((odom.pose.pose.position.z, roll, -pitch_rep, tw.linear.z, tw.angular.x, -tw.angular.y))
 
 
-def strut_measurement(msg, corner_index):
-    """StrutMeasurement (B = 1, C = 1) of a strut_state JointState."""
-    from suspension_controller.signals import StrutMeasurement
+def accel_values(accel):
+    """(z_s'', theta'', phi'') (3,) in core signs of an AccelStamped."""
+    return np.array(accel_core(accel))
+
+
+def body_measurement(pose_rates, accelerations):
+    """BodyMeasurement (B = 1, core signs) of `odom_values` and `accel_values` arrays."""
+    from suspension_controller.signals import BodyMeasurement
+    return BodyMeasurement(*(np.array([v], dtype=float) for v in (*pose_rates, *accelerations)))
+
+
+def strut_values(msg):
+    """(s_c, s_c', p_c, p_a, F_s) (5,) of a strut_state JointState."""
     p, v, e = msg.position, msg.velocity, msg.effort
-    return StrutMeasurement(np.array([[p[0]]]), np.array([[v[0]]]), np.array([[p[1]]]), np.array([[p[2]]]),
-                            np.array([[e[0]]]), (corner_index,))
+    return np.array((p[0], v[0], p[1], p[2], e[0]))
 
 
-def requested(msg):
-    """(F_r (1, 1) [N], F_r' (1, 1) [N/s]) of a requested_force JointState."""
-    return np.array([[msg.effort[0]]]), np.array([[msg.velocity[0]]])
+def strut_measurement(values, corner_index):
+    """StrutMeasurement (B = 1, C = 1) of a `strut_values` array."""
+    from suspension_controller.signals import StrutMeasurement
+    return StrutMeasurement(*(np.array([[v]], dtype=float) for v in values), (corner_index,))
+
+
+def requested_values(msg):
+    """(F_r [N], F_r' [N/s]) (2,) of a requested_force JointState."""
+    return np.array((msg.effort[0], msg.velocity[0]))
 
 
 def valve_flow(msg):

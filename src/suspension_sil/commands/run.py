@@ -1,5 +1,6 @@
 """`suspension-sil run`: the ROS 2 graph on a scenario (lockstep or real time), recorded and reported."""
 
+import argparse
 import datetime
 import json
 import shlex
@@ -23,7 +24,25 @@ def add_parser(sub):
     p.add_argument("--timeout", type=float, default=None, metavar="S",
                    help="fail if the run takes longer than this wall time (default 60 s + 20 x duration)")
     p.add_argument("--json", action="store_true", help="print report.json instead of the summary")
+    p.add_argument("--standby", action="append", default=[], metavar="CONTROLLER",
+                   help="also run this controller's set as a hot standby under /<CONTROLLER> (repeatable)")
+    p.add_argument("--swap-at", action="append", default=[], type=_swap, metavar="T:SET",
+                   help="swap to controller set SET at sim time T [s] (repeatable; SET is started as a standby)")
+    p.add_argument("--fault", action="append", default=[], metavar="SPEC",
+                   help="inject a fault where a topic is received, e.g. /fr/strut_state.stroke:noise=1e-4 or "
+                        "/fl/valve_command:drop=0.1,seed=3 (repeatable; see README)")
     p.set_defaults(func=main)
+
+
+def _swap(text):
+    t, sep, name = text.partition(":")
+    try:
+        value = float(t)
+    except ValueError:
+        value = -1.0
+    if not sep or not name or value < 0:
+        raise argparse.ArgumentTypeError(f"{text!r}: expected T:SET, e.g. 2.0:adaptive")
+    return value, name
 
 
 def main(args):
@@ -37,8 +56,19 @@ def main(args):
     out = out_dir(args.out or Path("runs") / datetime.datetime.now().strftime("%Y%m%d-%H%M%S"))
     (out / "params.yaml").write_text(config.to_ros_yaml())
     command_line = "suspension-sil " + shlex.join(sys.argv[1:])
-    plan = graph_plan(args.controller, args.duration, out / "params.yaml", out / "run.mcap", args.realtime,
-                      command_line)
+    from suspension_controller import registry
+    from ..fault_injection import FaultSpecError, parse_faults
+    standby = args.standby + [name for _, name in args.swap_at]
+    unknown = [name for name in standby if name not in registry.names()]
+    try:
+        if unknown:
+            raise ValueError(f"unknown controller {unknown[0]!r}; known: {', '.join(registry.names())}")
+        parse_faults(";".join(args.fault))
+        plan = graph_plan(args.controller, args.duration, out / "params.yaml", out / "run.mcap", args.realtime,
+                          command_line, standby=standby, swap_at=args.swap_at, faults=args.fault)
+    except (ValueError, FaultSpecError) as exc:
+        print(f"suspension-sil run: {exc}", file=sys.stderr)
+        return 2
     domain = default_domain_id() if args.domain_id is None else args.domain_id
     timeout = args.timeout if args.timeout is not None else 60.0 + 20.0 * args.duration
     mode = "realtime" if args.realtime else "lockstep"

@@ -1,0 +1,188 @@
+"""Which valve commands the plant applies at each tick: selection among controller sets, swaps
+at a tick boundary, and the watchdog (plain Python, no ROS; the plant node feeds it).
+
+Every controller set (the set under test and its hot standbys) sends one command per corner per
+tick; the selector keeps the latest of each and applies, at tick k, the selected set's:
+
+* lockstep: the command stamped k. A corner without one is held (its last command) for
+  `missing_ticks_passive` ticks, then passive (valve closed) until it speaks again;
+* real time: the latest command, passive when it is older than `stale_time` [s] (steady clock);
+* both: a NaN or infinite command, or one beyond `plausible_factor` x u_max, closes the valve for
+  that tick (a command above u_max only saturates in the valve, which the plant counts).
+
+Each outage is a fault interval {corner, kind, start, end} (kind held, passive, invalid or
+implausible; start and end are the sim times of its first and last tick). A swap to another set
+applies from a tick on as a whole: in lockstep that tick waits for the new set's commands
+stamped with it, so no tick mixes two sets or has none; its `gap_s` is how much older than the
+tick the new set's oldest applied command is (0 in lockstep; at most a period in real time when
+the standby keeps up).
+"""
+
+import math
+
+from .corners import CORNERS
+
+N = len(CORNERS)
+
+
+class CommandSelector:
+    """The commands of `sets` (names, the first is the set under test) for the plant.
+
+    dt: control period [s]; u_max: valve saturation [m^3/s]; the watchdog settings are attributes
+    (`missing_ticks_passive`, `stale_time`, `plausible_factor`, `standby_lag`) the node keeps
+    current."""
+
+    def __init__(self, sets, selected, dt, u_max, realtime=False, missing_ticks_passive=5, stale_time=0.05,
+                 plausible_factor=10.0, standby_lag=20):
+        self.sets = list(sets)
+        self.selected = self.index(selected)
+        self.dt, self.u_max, self.realtime = dt, u_max, realtime
+        self.missing_ticks_passive, self.stale_time = missing_ticks_passive, stale_time
+        self.plausible_factor, self.standby_lag = plausible_factor, standby_lag
+        size = len(self.sets)
+        self.tick = [[-1] * N for _ in range(size)]
+        self.flow = [[0.0] * N for _ in range(size)]
+        self.at = [[-math.inf] * N for _ in range(size)]
+        self.stale = [False] * size
+        self.received = {name: dict.fromkeys(CORNERS, 0) for name in self.sets}
+        self.missing = [0] * N
+        self.passive = [False] * N
+        self.missed = [0] * N
+        self.late = [0] * N
+        self.open = [None] * N
+        self.faults = []
+        self.swaps = []
+        self.changed = False  # a fault opened or closed since the node last looked
+        self._new_swap = None
+        self.applied_swap = None
+
+    def index(self, name):
+        try:
+            return self.sets.index(name)
+        except ValueError:
+            raise ValueError(f"no controller set {name!r} in the graph; sets: {', '.join(self.sets)}") from None
+
+    @property
+    def selected_name(self):
+        return self.sets[self.selected]
+
+    # ---------------------------------------------------------------- inputs
+    def receive(self, j, i, k, flow, now, current_tick):
+        """Command `flow` [m^3/s] stamped tick k from set j for corner i, received at steady time now."""
+        self.received[self.sets[j]][CORNERS[i]] += 1
+        if k > self.tick[j][i]:
+            self.tick[j][i], self.flow[j][i], self.at[j][i] = k, flow, now
+        if self.stale[j] and self.oldest(j) >= current_tick - self.standby_lag:
+            self.stale[j] = False
+        if j != self.selected:
+            return
+        if k < current_tick:
+            self.late[i] += 1
+        if self.passive[i] and not self.realtime:  # it speaks again: waited for from now on
+            self.passive[i] = False
+            self.missing[i] = 0
+
+    def oldest(self, j):
+        """The oldest of set j's latest command ticks over its corners (-1: a corner never spoke)."""
+        return min(self.tick[j])
+
+    # ---------------------------------------------------------------- lockstep waiting
+    def missing_corners(self, k, every_set=False):
+        """Corners (set index, corner index) whose command stamped k lockstep still waits for:
+        the selected set's corners that are not passive (with `every_set`, tick 0: every set's)."""
+        sets = range(len(self.sets)) if every_set else [self.selected]
+        return [(j, i) for j in sets for i in range(N)
+                if self.tick[j][i] != k and not (j == self.selected and self.passive[i])]
+
+    def lagging_standby(self, k):
+        """Standby sets (indices) more than standby_lag ticks behind tick k and not given up on."""
+        return [j for j in range(len(self.sets)) if j != self.selected and not self.stale[j]
+                and self.oldest(j) < k - self.standby_lag]
+
+    def give_up(self, sets):
+        """Stop waiting for these standby sets (silent too long) until they catch up."""
+        for j in sets:
+            self.stale[j] = True
+
+    # ---------------------------------------------------------------- swaps
+    def refusal(self, name, k, now):
+        """Why set `name` cannot be selected at tick k (None: it can)."""
+        try:
+            j = self.index(name)
+        except ValueError as exc:
+            return str(exc)
+        if j == self.selected:
+            return f"controller set {name!r} is selected already"
+        if self.oldest(j) < 0:
+            return f"controller set {name!r} has not sent a command for every corner yet (are its nodes active?)"
+        if self.stale[j] or self.oldest(j) < k - self.standby_lag:
+            return f"controller set {name!r} lags {k - self.oldest(j)} ticks behind (more than standby_lag)"
+        if self.realtime and now - min(self.at[j]) > self.stale_time:
+            return f"controller set {name!r} sent no command for {now - min(self.at[j]):.3f} s"
+        return None
+
+    def swap(self, name, k):
+        """Select set `name` from tick k on (the first tick whose commands are not applied yet)."""
+        j = self.index(name)
+        self._new_swap = {"t": k * self.dt, "from": self.selected_name, "to": name, "tick": k}
+        self.selected = j
+        self.missing = [0] * N
+        self.passive = [False] * N
+
+    # ---------------------------------------------------------------- the tick
+    def apply(self, k, now, u):
+        """Write the commands (4,) applied over [t_k, t_k+1] into u[0, :], with the fault bookkeeping;
+        `applied_swap` is then the swap event that took effect at this tick, or None."""
+        j = self.selected
+        self.applied_swap, self._new_swap = self._new_swap, None
+        if self.applied_swap is not None:
+            self.applied_swap["gap_s"] = max(0, k - self.oldest(j)) * self.dt
+            self.swaps.append(self.applied_swap)
+        for i in range(N):
+            value, kind = self._corner(j, i, k, now)
+            u[0, i] = value
+            self._track(i, kind, k)
+        return u
+
+    def _corner(self, j, i, k, now):
+        """(applied flow, fault kind or None) of corner i at tick k from set j."""
+        if self.tick[j][i] != k:
+            self.missed[i] += 1
+            if self.realtime:
+                if now - self.at[j][i] > self.stale_time:
+                    return 0.0, "passive"
+            else:
+                self.missing[i] += 1
+                if self.passive[i] or self.missing[i] > self.missing_ticks_passive:
+                    self.passive[i] = True
+                    return 0.0, "passive"
+                return self._checked(self.flow[j][i], "held")
+        else:
+            self.missing[i] = 0
+        return self._checked(self.flow[j][i], None)
+
+    def _checked(self, flow, kind):
+        if not math.isfinite(flow):
+            return 0.0, "invalid"
+        if abs(flow) > self.plausible_factor * self.u_max:
+            return 0.0, "implausible"
+        return flow, kind
+
+    def _track(self, i, kind, k):
+        t = k * self.dt
+        current = self.open[i]
+        if current is not None and current["kind"] != kind:
+            self.open[i] = current = None
+            self.changed = True
+        if kind is None:
+            return
+        if current is None:
+            self.open[i] = {"corner": CORNERS[i], "kind": kind, "start": t, "end": t}
+            self.faults.append(self.open[i])
+            self.changed = True
+        else:
+            current["end"] = t
+
+    def open_faults(self):
+        """The fault intervals still open, as 'corner kind since t' strings."""
+        return [f"{f['corner']} {f['kind']} since t = {f['start']:.4f} s" for f in self.open if f is not None]

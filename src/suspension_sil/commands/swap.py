@@ -1,0 +1,158 @@
+"""`suspension-sil swap`: switch a running graph to another controller set at one tick boundary.
+
+The set must be up as a hot standby (`run --standby NAME`). Its nodes are started through their
+lifecycle first if they are not active (configure, activate); the plant is then asked to select
+it (parameter `controller_set` of /plant, refused with its reason, e.g. while the set has not
+sent a command for every corner yet), and the swap event it publishes on /controller_swap is
+printed. `--retire` deactivates the previous set's nodes afterwards.
+"""
+
+import json
+import os
+import sys
+import time
+
+
+def add_parser(sub):
+    p = sub.add_parser("swap", help="swap a running graph to another controller set (hot standby)")
+    p.add_argument("--to", required=True, metavar="SET", help="controller set to select (e.g. adaptive)")
+    p.add_argument("--domain-id", type=int, default=None, metavar="D",
+                   help="ROS_DOMAIN_ID of the graph (default: $ROS_DOMAIN_ID, else 0)")
+    p.add_argument("--retire", action="store_true", help="deactivate the previous set's nodes after the swap")
+    p.add_argument("--timeout", type=float, default=20.0, metavar="S", help="give up after S s of wall time")
+    p.add_argument("--json", action="store_true", help="print the swap event as JSON")
+    p.set_defaults(func=main)
+
+
+class SwapClient:
+    """An rclpy node of its own context in the graph's domain: lifecycle and parameter calls."""
+
+    def __init__(self, domain):
+        import rclpy
+        from rclpy.executors import SingleThreadedExecutor
+        self.context = rclpy.Context()
+        rclpy.init(context=self.context, domain_id=domain)
+        self.node = rclpy.create_node("swap_client", context=self.context)
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+        self.events = []
+
+    def wait(self, future, timeout, what):
+        end = time.monotonic() + timeout
+        while not future.done():
+            if time.monotonic() > end:
+                raise TimeoutError(f"no answer from {what} within {timeout:g} s")
+            self.executor.spin_once(timeout_sec=0.02)
+        return future.result()
+
+    def call(self, srv_type, name, request, timeout):
+        client = self.node.create_client(srv_type, name)
+        end = time.monotonic() + timeout
+        while not client.wait_for_service(timeout_sec=0.1):
+            self.executor.spin_once(timeout_sec=0.0)
+            if time.monotonic() > end:
+                raise TimeoutError(f"service {name} not found (is the graph running in this domain?)")
+        return self.wait(client.call_async(request), max(0.1, end - time.monotonic()), name)
+
+    def parameter(self, node, name, timeout):
+        from rcl_interfaces.srv import GetParameters
+        answer = self.call(GetParameters, f"{node}/get_parameters", GetParameters.Request(names=[name]), timeout)
+        from rclpy.parameter import parameter_value_to_python
+        return parameter_value_to_python(answer.values[0])
+
+    def set_parameter(self, node, name, value, timeout):
+        from rcl_interfaces.srv import SetParameters
+        from rclpy.parameter import Parameter
+        request = SetParameters.Request(parameters=[Parameter(name, value=value).to_parameter_msg()])
+        return self.call(SetParameters, f"{node}/set_parameters", request, timeout).results[0]
+
+    def lifecycle(self, node, timeout):
+        from lifecycle_msgs.srv import GetState
+        return self.call(GetState, f"{node}/get_state", GetState.Request(), timeout).current_state.label
+
+    def transition(self, node, transition_id, timeout):
+        from lifecycle_msgs.msg import Transition
+        from lifecycle_msgs.srv import ChangeState
+        request = ChangeState.Request(transition=Transition(id=transition_id))
+        if not self.call(ChangeState, f"{node}/change_state", request, timeout).success:
+            raise RuntimeError(f"{node}: lifecycle transition {transition_id} refused")
+
+    def follow_swaps(self):
+        from diagnostic_msgs.msg import DiagnosticArray
+
+        from .. import topics as T
+        self.node.create_subscription(DiagnosticArray, T.CONTROLLER_SWAP, lambda m: self.events.extend(
+            T.diagnostic_status(st)[2] for st in m.status), T.status_qos())
+
+    def close(self):
+        import rclpy
+        self.executor.shutdown()
+        self.node.destroy_node()
+        rclpy.try_shutdown(context=self.context)
+
+
+def set_nodes(graph, prefix):
+    """The nodes of the controller set under `prefix` ("" or "/<set>") in a graph's node list."""
+    from suspension_plant.corners import CORNERS
+    wanted = [f"{prefix}/body_controller"] + [f"{prefix}/{c}/strut_controller" for c in CORNERS]
+    return [n for n in wanted if n in graph]
+
+
+def swap(client, target, retire, timeout):
+    """Select `target` on the running graph; returns the swap event. Raises RuntimeError with the
+    plant's reason, TimeoutError when something does not answer."""
+    from lifecycle_msgs.msg import Transition
+
+    from .. import topics as T
+    end = time.monotonic() + timeout
+    left = lambda: max(0.1, end - time.monotonic())  # noqa: E731
+    graph = client.parameter("/plant", "graph", left())
+    root = client.parameter("/plant", "controller", left())
+    sets = {(prefix.strip("/") or root): prefix for prefix, _ in T.controller_sets(graph)}
+    if target not in sets:
+        raise RuntimeError(f"no controller set {target!r} in the graph; sets: {', '.join(sets)}")
+    previous = client.parameter("/plant", "controller_set", left()) or root
+    for node in set_nodes(graph, sets[target]):  # lifecycle: load and start the set if it is not running
+        state = client.lifecycle(node, left())
+        if state == "unconfigured":
+            client.transition(node, Transition.TRANSITION_CONFIGURE, left())
+            state = "inactive"
+        if state == "inactive":
+            client.transition(node, Transition.TRANSITION_ACTIVATE, left())
+    client.follow_swaps()
+    while True:  # a set just activated is refused until it has sent a command for every corner
+        result = client.set_parameter("/plant", "controller_set", target, left())
+        if result.successful:
+            break
+        if not ("has not sent" in result.reason or " lags " in result.reason) or time.monotonic() > end:
+            raise RuntimeError(f"/plant refused the swap: {result.reason}")
+        client.executor.spin_once(timeout_sec=0.05)
+    while not client.events:
+        if time.monotonic() > end:
+            raise TimeoutError("the plant accepted the swap but published no swap event (has the run ended?)")
+        client.executor.spin_once(timeout_sec=0.02)
+    if retire and previous != target:
+        for node in reversed(set_nodes(graph, sets[previous])):  # struts first: none waits for a silent body
+            client.transition(node, Transition.TRANSITION_DEACTIVATE, left())
+    return client.events[-1]
+
+
+def main(args):
+    import warnings
+    warnings.filterwarnings("ignore", category=DeprecationWarning)
+    domain = args.domain_id if args.domain_id is not None else int(os.environ.get("ROS_DOMAIN_ID", "0"))
+    os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    client = SwapClient(domain)
+    try:
+        event = swap(client, args.to, args.retire, args.timeout)
+    except (RuntimeError, TimeoutError) as exc:
+        print(f"suspension-sil swap: {exc}", file=sys.stderr)
+        return 1
+    finally:
+        client.close()
+    if args.json:
+        print(json.dumps(event))
+    else:
+        print(f"swapped {event['from']} -> {event['to']} at t = {event['t']:.4f} s (tick {event['tick']}, "
+              f"command gap {1e3 * event['gap_s']:.1f} ms)")
+    return 0

@@ -1,0 +1,98 @@
+"""Controller sets on a running graph: a hot-standby adaptive set, a swap at one tick boundary
+(lockstep), bumpless, recorded and reported. One 1 s multi-process run shared by the tests."""
+
+import os
+import warnings
+
+import numpy as np
+import pytest
+
+pytest.importorskip("rclpy")
+
+from metrics.bag import read_messages  # noqa: E402
+from suspension_sil import topics as T  # noqa: E402
+from suspension_sil.config import ConfigWarning, load_config  # noqa: E402
+from suspension_sil.launch import graph_plan, launch  # noqa: E402
+from suspension_sil.report import build_report  # noqa: E402
+from suspension_sil.scenario import scenario_road  # noqa: E402
+from suspension_sil.simulate import run  # noqa: E402
+
+DURATION, DT, SWAP_AT = 1.0, 1e-3, 0.6
+SWAP_TICK = int(round(SWAP_AT / DT))
+
+
+def _config():
+    # no dead zone, a rough road: the applied flow is the command, and the laws differ visibly
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", ConfigWarning)
+        return load_config("paper", sets=["road_generator.kind=paper", "road_generator.power=1",
+                                          "road_generator.seed=1", "valve.dead_zone_left=0",
+                                          "valve.dead_zone_right=0"])
+
+
+@pytest.fixture(scope="module")
+def swapped(tmp_path_factory):
+    out = tmp_path_factory.mktemp("swap")
+    config = _config()
+    (out / "params.yaml").write_text(config.to_ros_yaml())
+    plan = graph_plan("sliding", DURATION, out / "params.yaml", out / "run.mcap", standby=["adaptive"],
+                      swap_at=[(SWAP_AT, "adaptive")])
+    domain = 1 + (os.getpid() * 3 + 20) % 101
+    launched = launch(plan, str(out), domain, timeout=180)
+    report = build_report(out / "run.mcap", config, "sliding", "lockstep", launched["nodes"], DURATION)
+    commands = {}
+    for prefix in ("", "/adaptive"):
+        for c in T.CORNERS:
+            topic = prefix + T.corner_topic(c, T.VALVE_COMMAND)
+            commands[topic] = {T.stamp_tick(m.message.header.stamp, int(DT * 1e9)): m.message.velocity[0]
+                               for m in read_messages(out / "run.mcap", [topic])}
+    return {"out": out, "config": config, "launched": launched, "report": report, "commands": commands}
+
+
+def test_both_sets_run_and_every_process_ends(swapped):
+    nodes = swapped["launched"]["nodes"]
+    assert "/adaptive/body_controller" in nodes and "/adaptive/rr/strut_controller" in nodes
+    assert not swapped["launched"]["dead"]
+    for entry in swapped["report"]["topics"].values():
+        assert entry["expected"] == entry["recorded"], entry
+    n = int(round(DURATION / DT))
+    assert all(len(c) == n + 1 for c in swapped["commands"].values())  # the standby computed every tick
+
+
+def test_swap_is_reported_and_recorded(swapped):
+    report = swapped["report"]
+    assert report["swaps"] == [{"t": pytest.approx(SWAP_AT), "from": "sliding", "to": "adaptive"}]
+    assert report["swap_gaps_s"] == [0.0] and report["faults"] == []
+    first, second = report["segments"]
+    assert (first["controller"], second["controller"]) == ("sliding", "adaptive")
+    assert first["end"] == second["start"] == pytest.approx(SWAP_AT) and second["end"] == pytest.approx(DURATION)
+    assert 0 < first["Jc"] and 0 < second["Jc"] and "rms_body_acc_m_s2" in second["metrics"]
+
+
+def test_each_tick_applies_one_set_and_the_swap_tick_is_the_new_sets(swapped):
+    applied = swapped["report"]["traces"]["valve_flow"]     # tick k + 1: the flow applied over [t_k, t_k+1]
+    n = int(round(DURATION / DT))
+    for i, c in enumerate(T.CORNERS):
+        old = swapped["commands"][T.corner_topic(c, T.VALVE_COMMAND)]
+        new = swapped["commands"]["/adaptive" + T.corner_topic(c, T.VALVE_COMMAND)]
+        assert any(old[k] != new[k] for k in range(SWAP_TICK, n))   # the two laws do differ
+        for k in range(n):
+            expected = old[k] if k < SWAP_TICK else new[k]
+            assert applied[k + 1, i] == pytest.approx(expected, rel=1e-12, abs=0.0), (c, k)
+
+
+def test_selected_set_before_the_swap_equals_the_batch_run(swapped):
+    config = swapped["config"]
+    batch = run(config, "sliding", scenario_road(config, DURATION)[None])
+    got = swapped["report"]["traces"]["heave_acc"][1:SWAP_TICK + 1]
+    want = batch.traces["heave_acc"][0][:SWAP_TICK]
+    assert np.allclose(got, want, rtol=1e-9, atol=1e-9 * np.max(np.abs(want)))
+
+
+def test_swap_is_bumpless(swapped):
+    """The strut force change across the swap tick is within the normal tick-to-tick change."""
+    force = swapped["report"]["traces"]["strut_force"]
+    change = np.abs(np.diff(force, axis=0))           # change[k]: from tick k to k + 1
+    steady = change[int(0.5 / DT):SWAP_TICK - 1]      # after the warm-up, before the swap
+    across = change[SWAP_TICK:SWAP_TICK + 2]          # the first two ticks driven by the new set
+    assert np.all(across <= steady.max(axis=0)), (across, steady.max(axis=0))
