@@ -39,10 +39,11 @@ from metrics.bag import read_messages  # noqa: E402
 from suspension_sil import topics as T  # noqa: E402
 from suspension_sil.cli import main as cli  # noqa: E402
 from suspension_sil.config import ConfigWarning, load_config  # noqa: E402
-from suspension_sil.launch import graph_plan, launch  # noqa: E402
+from suspension_sil.launch import graph_env, graph_plan, launch  # noqa: E402
 from suspension_sil.report import build_report  # noqa: E402
 
 KILL_AT = 0.3          # sim time [s] at which a process is killed
+REPLACE_AT = 0.5       # sim time [s] at which a replacement process is brought up
 DURATION = 1.0         # sim time of every run [s]
 DT = 1e-3              # control period of the paper preset [s]
 
@@ -117,8 +118,8 @@ def _shm_files(pid):
     return out
 
 
-def _is_node(argv, module, namespace):
-    return module in argv and f"__ns:={namespace}" in argv
+def _is_node(argv, module, namespace, name=None):
+    return module in argv and f"__ns:={namespace}" in argv and (name is None or f"__node:={name}" in argv)
 
 
 class Watch:
@@ -145,20 +146,20 @@ class Watch:
             self.seen.setdefault(pid, argv)
             self.shm |= _shm_files(pid)
 
-    def find(self, module, namespace):
-        """PID of the live descendant running `module` in `namespace` (waits up to 30 s)."""
+    def find(self, module, namespace, name=None):
+        """PID of the live descendant running `module` in `namespace` (as node `name`; waits up to 30 s)."""
         end = time.monotonic() + 30
         while time.monotonic() < end:
             for pid, argv in _descendants(self.root).items():
-                if _is_node(argv, module, namespace):
+                if _is_node(argv, module, namespace, name):
                     return pid
             time.sleep(0.02)
         raise AssertionError(f"no process of {module} in {namespace}")
 
-    def kill(self, module, namespace):
+    def kill(self, module, namespace, name=None):
         """SIGKILL one node; returns (pid, wall time of the kill [ns])."""
         self.scan()
-        pid = self.find(module, namespace)
+        pid = self.find(module, namespace, name)
         self.shm |= _shm_files(pid)  # what it has open is what a kill leaves behind
         t = time.time_ns()
         os.kill(pid, signal.SIGKILL)
@@ -469,6 +470,111 @@ def test_accepted_parameter_takes_effect(strut_killed):
     after = np.diff([t for t in times if t > since + 0.2e9]) * 1e-9
     assert after.size >= 3, times
     assert np.median(after) < 0.1  # 20 Hz, not the 2 Hz it started with
+
+
+# ---------------------------------------------------------------- watchdog, injected faults, no body controller
+
+IMPLAUSIBLE = "/rl/valve_command.flow:bias=1"          # 1 m^3/s: a thousand times u_max
+DROPS = "/fl/valve_command:drop=0.3,seed=2"
+
+
+@pytest.fixture(scope="module")
+def watchdog(tmp_path_factory):
+    """A 1 s lockstep run whose rl commands are implausible (injected bias), whose fl commands are
+    dropped at the plant by a seeded pattern, and whose body controller is SIGKILLed at 0.3 s and
+    replaced at 0.5 s by another law's process (skyhook), started beforehand unconfigured and
+    brought up through its lifecycle."""
+    out = tmp_path_factory.mktemp("watchdog")
+    config = _config(["road_generator.power=1", "valve.dead_zone_left=0", "valve.dead_zone_right=0"])
+    (out / "params.yaml").write_text(config.to_ros_yaml())
+    plan = graph_plan("sliding", DURATION, out / "params.yaml", out / "run.mcap", faults=[IMPLAUSIBLE, DROPS],
+                      extra=[("/metrics", ["-p", "finish_timeout:=0.5"])])
+    domain = _domain(14)
+    body = next(spec for spec in plan if spec.fqn == "/body_controller")
+    args = [a.replace("controller:=sliding", "controller:=skyhook").replace("__node:=body_controller",
+                                                                             "__node:=body_skyhook")
+            for a in body.ros_args] + ["-p", "autostart:=false"]
+    log = open(out / "body_skyhook.log", "w")
+    spare = subprocess.Popen([sys.executable, "-m", body.module, *args], env=graph_env(domain), stdout=log,
+                             stderr=subprocess.STDOUT)
+    with Watch() as watch, Probe(domain) as probe:
+        def kill_and_replace():
+            from lifecycle_msgs.msg import Transition
+
+            from suspension_sil.commands.swap import SwapClient
+            sim = probe.wait_sim(KILL_AT)
+            watch.kill("suspension_controller.body_node", "/", "body_controller")
+            probe.wait_sim(REPLACE_AT)
+            client = SwapClient(domain)
+            try:
+                for t in (Transition.TRANSITION_CONFIGURE, Transition.TRANSITION_ACTIVATE):
+                    client.transition("/body_skyhook", t, 20.0)
+            finally:
+                client.close()
+            return sim
+
+        kill_box = _in_thread(kill_and_replace)
+        try:
+            launched = launch(plan, str(out), domain, timeout=120)
+            kill_sim = _joined(kill_box)
+        finally:
+            spare.send_signal(signal.SIGINT)
+            spare.wait(10)
+            log.close()
+    report = build_report(out / "run.mcap", config, "sliding", "lockstep", launched["nodes"], DURATION)
+    statuses = {}
+    for m in read_messages(out / "run.mcap", [T.DIAGNOSTICS]):
+        for st in m.message.status:
+            statuses.setdefault(st.name, []).append(T.diagnostic_status(st))
+    requests = [T.stamp_tick(m.message.header.stamp, int(DT * 1e9))
+                for m in read_messages(out / "run.mcap", [T.corner_topic("fr", T.REQUESTED_FORCE)])]
+    return {"out": out, "launched": launched, "report": report, "kill_sim": kill_sim, "statuses": statuses,
+            "watch": watch, "requests": requests, "spare_code": spare.returncode}
+
+
+def test_implausible_command_closes_the_valve_and_says_so(watchdog):
+    report = watchdog["report"]
+    n = int(round(DURATION / DT))
+    rl = [f for f in report["faults"] if f["corner"] == "rl"]
+    assert rl == [{"corner": "rl", "kind": "implausible", "start": 0.0, "end": pytest.approx((n - 1) * DT)}]
+    assert np.all(report["traces"]["valve_flow"][1:, 2] == 0.0)
+    said = [msg for level, msg, _ in watchdog["statuses"]["/plant"] if level == 1]
+    assert any("rl implausible since t = 0.0000 s" in msg for msg in said), said
+
+
+def test_dropped_commands_hold_the_last_one_without_a_fault(watchdog):
+    from suspension_sil.fault_injection import ReceivedTopic, parse_faults
+    n = int(round(DURATION / DT))
+    dropped = ReceivedTopic(parse_faults(DROPS), "/fl/valve_command", n).dropped
+    applied = watchdog["report"]["traces"]["valve_flow"][:, 1]     # tick k + 1: applied over [t_k, t_k+1]
+    before = int(KILL_AT / DT)     # before the body controller is killed: nothing else disturbs fl
+    ticks = [k for k in range(1, before) if dropped[k]]
+    assert len(ticks) > 0.2 * before
+    assert all(applied[k + 1] == applied[k] for k in ticks)
+    assert sum(applied[k + 1] != applied[k] for k in range(1, before) if not dropped[k]) > 0.5 * before
+    assert not [f for f in watchdog["report"]["faults"] if f["corner"] == "fl" and f["start"] < KILL_AT]
+
+
+def test_without_the_body_controller_the_struts_hold_the_static_force(watchdog):
+    assert watchdog["launched"]["dead"] == {"/body_controller": -signal.SIGKILL}
+    assert not watchdog["watch"].still_alive() and watchdog["spare_code"] == 0
+    _no_tracebacks(watchdog["out"])
+    said = [(level, msg) for level, msg, v in watchdog["statuses"]["/fr/strut_controller"] if v.get("body_lost")]
+    assert said and all(level == 1 and "static force" in msg for level, msg in said)
+    for c in ("fr", "fl"):
+        level, message, values = watchdog["statuses"][f"/{c}/strut_controller"][-1]
+        assert values["finished"] and not values["body_lost"], values   # back under a body law at the end
+        assert 50 < values["static_force_ticks"] < (1.0 - KILL_AT) / DT, values
+    # the car rides on the struts, not on the bump stops
+    assert max(watchdog["report"]["metrics"]["stroke_usage_max"]) < 1.0
+
+
+def test_another_laws_process_takes_over_while_the_graph_runs(watchdog):
+    n = int(round(DURATION / DT))
+    ticks = sorted(set(watchdog["requests"]))
+    gap = [k for k in range(n + 1) if k not in set(ticks)]
+    assert gap and KILL_AT <= gap[0] * DT < watchdog["kill_sim"] + 0.1   # the old body stopped at the kill
+    assert REPLACE_AT / DT <= gap[-1] < n and ticks[-1] == n                   # the skyhook body answered to the end
 
 
 # ---------------------------------------------------------------- the plant dies

@@ -97,10 +97,14 @@ def _node_class():
                     self._static = static_request(self.config, self.param("controller"), self.index)
                 self.static_ticks += 1
                 return self._static
+            self.body_back()
             values = self.received_values(1, k, T.requested_values(request))
             return values[:1].reshape(1, 1), values[1:].reshape(1, 1)
 
         def late_second_input(self, k):
+            self.body_back()
+
+        def body_back(self):
             if self.body_lost:  # the body controller speaks again: wait for it from the next tick on
                 self.body_lost = False
                 self.get_logger().info("requested forces are back")
