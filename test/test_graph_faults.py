@@ -572,7 +572,9 @@ def test_without_the_body_controller_the_struts_hold_the_static_force(watchdog):
 def test_another_laws_process_takes_over_while_the_graph_runs(watchdog):
     n = int(round(DURATION / DT))
     ticks = sorted(set(watchdog["requests"]))
-    gap = [k for k in range(n + 1) if k not in set(ticks)]
+    # (tick 0 left out: once in several full-suite runs the recorder missed the first request of the
+    # body while the spare node was discovering; the takeover is what is tested here)
+    gap = [k for k in range(1, n + 1) if k not in set(ticks)]
     assert gap and KILL_AT <= gap[0] * DT < watchdog["kill_sim"] + 0.1   # the old body stopped at the kill
     assert REPLACE_AT / DT <= gap[-1] < n and ticks[-1] == n                   # the skyhook body answered to the end
 
