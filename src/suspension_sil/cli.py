@@ -12,7 +12,7 @@ from suspension_plant.plant import PlantFault
 from .config import ConfigError
 from .simulate import NoEquilibrium
 
-COMMANDS = ("simulate", "sweep", "stability", "run", "bag", "replay", "regress", "report")
+COMMANDS = ("simulate", "sweep", "stability", "run", "swap", "bag", "replay", "regress", "report")
 
 
 def parser():

@@ -76,16 +76,15 @@ def recorded_inputs(path, config):
             _, corner, kind = topic.split("/")
             i = CORNERS.index(corner)
             if kind == T.STRUT_STATE:
-                s = T.strut_measurement(msg, i)
+                s = T.strut_measurement(T.strut_values(msg), i)
                 for f in STRUT_FIELDS:
                     strut[f][k, i] = getattr(s, f)[0, 0]
             elif kind == T.VALVE_COMMAND:
                 valve[k, i] = T.valve_flow(msg)
             else:
-                force, force_rate = T.requested(msg)
-                requested[k, i] = force[0, 0], force_rate[0, 0]
+                requested[k, i] = T.requested_values(msg)
     for k in pose.keys() & accel.keys():
-        b = T.body_measurement(pose[k], accel[k])
+        b = T.body_measurement(T.odom_values(pose[k]), T.accel_values(accel[k]))
         for f in BODY_FIELDS:
             body[f][k] = getattr(b, f)[0]
     return RecordedInputs(1.0 / rate, body, strut, valve, requested)

@@ -296,7 +296,14 @@ def make_graph_node(base):
 
         # ---------------------------------------------------------------- in-process delivery
         def create_publisher(self, msg_type, topic, qos_profile, **kwargs):
-            pub = super().create_publisher(msg_type, topic, qos_profile, **kwargs)
+            return self._in_process(super().create_publisher(msg_type, topic, qos_profile, **kwargs), msg_type, topic)
+
+        def create_lifecycle_publisher(self, msg_type, topic, qos_profile, **kwargs):
+            # rclpy's calls Node.create_publisher directly, past the override above
+            return self._in_process(super().create_lifecycle_publisher(msg_type, topic, qos_profile, **kwargs),
+                                    msg_type, topic)
+
+        def _in_process(self, pub, msg_type, topic):
             name = self.resolve_topic_name(topic)
             bus = intraprocess.bus_for(name)
             return pub if bus is None else intraprocess.IntraPublisher(bus, pub, name, msg_type)
@@ -344,6 +351,18 @@ def GraphNode():
         from rclpy.node import Node
         _GRAPH_NODE = make_graph_node(Node)
     return _GRAPH_NODE
+
+
+_LIFECYCLE_GRAPH_NODE = None
+
+
+def LifecycleGraphNode():
+    """The GraphNode base class on rclpy's LifecycleNode (managed nodes: the controllers)."""
+    global _LIFECYCLE_GRAPH_NODE
+    if _LIFECYCLE_GRAPH_NODE is None:
+        from rclpy.lifecycle import LifecycleNode
+        _LIFECYCLE_GRAPH_NODE = make_graph_node(LifecycleNode)
+    return _LIFECYCLE_GRAPH_NODE
 
 
 def ignore_keyboard_interrupt():
