@@ -4,7 +4,7 @@ records how much older than the swap tick the new set's oldest applied command w
 set had the tick's command; the issue allows one control period).
 
     python bench/swap_latency.py [--rate 500] [--stale 0.2] [--time-constant 0.05]
-        [--duration 4] [--swaps 6]
+        [--duration 4] [--swaps 6] [--multi-process]
 
 The last line reads `swap gap: median X ms max Y ms`.
 """
@@ -31,6 +31,8 @@ def main(argv=None):
                    "come a period late)")
     p.add_argument("--duration", type=float, default=4.0, help="simulated seconds (default 4)")
     p.add_argument("--swaps", type=int, default=6, help="number of swaps (default 6)")
+    p.add_argument("--multi-process", action="store_true", help="every node its own process (default: the "
+                   "composed graph, the only one that holds real time at these rates on 2 cores)")
     args = p.parse_args(argv)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", ConfigWarning)
@@ -44,14 +46,15 @@ def main(argv=None):
         plan = graph_plan("sliding", args.duration, out / "params.yaml", out / "run.mcap", realtime=True,
                           standby=["adaptive"], swap_at=schedule,
                           extra=[("/plant", ["-p", f"command_stale_time:={args.stale!r}"])])
-        launched = launch(plan, tmp, 1 + os.getpid() % 90, timeout=120 + 20 * args.duration)
+        composed = not args.multi_process
+        launched = launch(plan, tmp, 1 + os.getpid() % 90, composed=composed, timeout=120 + 20 * args.duration)
         report = build_report(out / "run.mcap", config, "sliding", "realtime", launched["nodes"], args.duration)
-        refused = [line for line in (out / "logs" / "plant.log").read_text().splitlines() if "refused" in line]
+        refused = [line for line in (out / "logs" / ("composed.log" if composed else "plant.log")).read_text().splitlines() if "refused" in line]
     for line in refused:
         print(line)
     gaps = [1e3 * g for g in report["swap_gaps_s"]]
     t = report["timing"]
-    print(f"{len(gaps)} swaps at {args.rate:g} Hz (period {1e3 / args.rate:g} ms); deadline misses "
+    print(f"{'composed' if composed else 'multi-process'}: {len(gaps)} swaps at {args.rate:g} Hz (period {1e3 / args.rate:g} ms); deadline misses "
           f"{t.get('deadline_misses')}, jitter p99 {1e3 * (t.get('jitter_p99_s') or 0):.2f} ms; faults "
           f"{len(report['faults'])}")
     if not gaps:

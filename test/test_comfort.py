@@ -174,3 +174,15 @@ def test_schema_is_exact_documented_and_json_plain():
     assert json.loads(json.dumps(out)) == out
     table = metric_table_markdown()
     assert all(f"`{key}`" in table for key in METRIC_DOCS)
+
+
+def test_wk_is_null_at_a_rate_that_cannot_carry_its_band_and_the_rest_is_computed():
+    n = 2100  # 10.5 s at 200 Hz
+    t = np.arange(n) / 200.0
+    zeros, zeros4 = np.zeros(n), np.zeros((n, 4))
+    trace = lambda a: Trace(dt=1 / 200.0, heave_acc=a * np.sin(W * t), roll_acc=a * np.sin(W * t), pitch_acc=zeros,  # noqa: E731
+                            stroke=zeros4, tyre_force=zeros4, cylinder_pressure=zeros4, valve_flow=zeros4)
+    out = compute_metrics(trace(1.0), trace(2.0), 0.04, np.zeros(4), WARMUP)
+    assert out["metrics"]["wk_rms_m_s2"] is None and out["metrics"]["passive_wk_rms_m_s2"] is None
+    assert out["Jc"] == pytest.approx(0.5, rel=1e-9)
+    json.dumps(out, allow_nan=False)

@@ -30,20 +30,21 @@ def _domain(offset):
     return 1 + (os.getpid() * 3 + offset) % 101
 
 
-def _config():
+def _config(*sets):
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", ConfigWarning)
         return load_config("paper", sets=["road_generator.kind=paper", "road_generator.power=0.01",
-                                          "road_generator.seed=1"])
+                                          "road_generator.seed=1", *sets])
 
 
-def _graph_run(tmp_path_factory, composed, offset):
+def _graph_run(tmp_path_factory, composed, offset, realtime=False, sets=(), duration=DURATION):
     out = tmp_path_factory.mktemp("composed" if composed else "multi")
-    config = _config()
+    config = _config(*sets)
     (out / "params.yaml").write_text(config.to_ros_yaml())
-    plan = graph_plan(CONTROLLER, DURATION, out / "params.yaml", out / "run.mcap")
+    plan = graph_plan(CONTROLLER, duration, out / "params.yaml", out / "run.mcap", realtime=realtime)
     launched = launch(plan, str(out), _domain(offset), composed=composed, timeout=120)
-    report = build_report(out / "run.mcap", config, CONTROLLER, "lockstep", launched["nodes"], DURATION)
+    mode = "realtime" if realtime else "lockstep"
+    report = build_report(out / "run.mcap", config, CONTROLLER, mode, launched["nodes"], duration)
     return {"out": out, "config": config, "launched": launched, "report": report}
 
 
@@ -146,3 +147,16 @@ def test_bad_parameter_stops_a_node_with_its_reason(tmp_path):
                           env=env, capture_output=True, text=True, timeout=60)
     assert proc.returncode != 0
     assert "substeps" in proc.stderr and "out of range" in proc.stderr and "Min: 1" in proc.stderr
+
+
+def test_real_time_paces_to_the_wall_clock_and_reports_its_timing(tmp_path_factory):
+    # 500 Hz composed: a rate this graph can hold; the checks do not depend on how well it holds it
+    rt = _graph_run(tmp_path_factory, True, 5, realtime=True, sets=("control_rate_hz=500",), duration=0.6)
+    report = rt["report"]
+    assert report["mode"] == "realtime"
+    assert report["real_time_factor"] <= 1.02  # never ahead of the wall clock (start-up excluded)
+    timing = report["timing"]
+    assert timing["jitter_max_s"] >= timing["jitter_p99_s"] >= 0 and isinstance(timing["deadline_misses"], int)
+    assert all(v["expected"] == v["recorded"] for v in report["topics"].values()), report["topics"]
+    ticks = round(0.6 * 500)
+    assert report["topics"]["/clock"]["recorded"] == ticks + 1

@@ -19,7 +19,7 @@ import numpy as np
 
 from suspension_plant.corners import N_CORNERS
 
-from .iso2631 import wk_filter
+from .iso2631 import F2_HZ, wk_filter
 
 DEFAULT_WARMUP_S = 0.5
 
@@ -34,7 +34,8 @@ METRIC_DOCS = {
     "rms_angular_acc_rad_s2": ("rad/s^2", "RMS angular acceleration a'' = sqrt(theta''^2 + phi''^2)"),
     "rms_roll_acc_rad_s2": ("rad/s^2", "RMS roll acceleration theta''"),
     "rms_pitch_acc_rad_s2": ("rad/s^2", "RMS pitch acceleration phi''"),
-    "wk_rms_m_s2": ("m/s^2", "ISO 2631-1 Wk-weighted RMS of z_s'' (body centre of mass, no seat)"),
+    "wk_rms_m_s2": ("m/s^2", "ISO 2631-1 Wk-weighted RMS of z_s'' (body centre of mass, no seat); null at a "
+                    "sample rate of 200 Hz or less (the Wk band reaches 100 Hz)"),
     "passive_rms_body_acc_m_s2": ("m/s^2", "RMS z_s''* of the passive run"),
     "passive_rms_angular_acc_rad_s2": ("rad/s^2", "RMS a''* of the passive run"),
     "passive_wk_rms_m_s2": ("m/s^2", "Wk-weighted RMS of z_s''* of the passive run"),
@@ -171,6 +172,10 @@ def ja(active, passive, warmup=DEFAULT_WARMUP_S):
 
 
 def _weighted_rms(trace, warmup):
+    """Wk-weighted RMS, None where the sample rate cannot carry the Wk band (a run at a low control
+    rate still gets every other metric)."""
+    if 1.0 / trace.dt <= 2.0 * F2_HZ:
+        return None
     # Filter the whole trace so the warm-up also absorbs the filter's start-up transient.
     return float(rms(wk_filter(trace.heave_acc, 1.0 / trace.dt), trace.dt, warmup))
 

@@ -364,19 +364,21 @@ def _node_class():
             self.send(*self.clock_pub, msgs.clock(k))
 
         def on_realtime_tick(self):
-            if self.finished or self.k >= self.n:
-                self._maybe_finish()
-                return
-            now = time.monotonic()
-            due = self.wall_start + (self.k + 1) * self.dt
-            if self.k + 1 not in self.road:
-                return  # the road is late: try at the next timer tick
-            late = now - due
-            self.jitter.append(late)
-            if late > self.dt:
-                self.deadline_misses += 1
-            self._commands()
-            self._step()
+            """Step every tick due by now, so the sim clock follows the wall clock on a fixed grid:
+            rclpy's periodic timer drifts (each period starts when the last callback ran), and a
+            late timer must catch up rather than stretch sim time."""
+            while not self.finished and self.k < self.n:
+                now = time.monotonic()
+                due = self.wall_start + (self.k + 1) * self.dt
+                if now < due - 0.5 * self.dt or self.k + 1 not in self.road:
+                    return  # not due yet, or the road is late: try at the next timer tick
+                late = now - due
+                self.jitter.append(late)
+                if late > self.dt:
+                    self.deadline_misses += 1
+                self._commands()
+                self._step()
+            self._maybe_finish()
 
         def _maybe_finish(self):
             if self.finished:

@@ -51,7 +51,8 @@ def summary(result):
              f"seed {result['seed']}, {result['duration_s']:g} s",
              f"  Jc = {result['Jc']:.4f}   Ja = {result['Ja']:.4f}   (passive = 1)",
              f"  RMS body acc {m['rms_body_acc_m_s2']:.4g} m/s² (passive {m['passive_rms_body_acc_m_s2']:.4g}), "
-             f"Wk {m['wk_rms_m_s2']:.4g} m/s² (passive {m['passive_wk_rms_m_s2']:.4g})",
+             + (f"Wk {m['wk_rms_m_s2']:.4g} m/s² (passive {m['passive_wk_rms_m_s2']:.4g})" if m["wk_rms_m_s2"] is not None
+              else "Wk n/a (needs a control rate above 200 Hz)"),
              "  stroke usage max " + " ".join(f"{v:.2f}" for v in m["stroke_usage_max"])
              + "   RMS dyn tyre load [N] " + " ".join(f"{v:.0f}" for v in m["rms_dyn_tyre_load_N"]),
              f"  hydraulic power {m['mean_hydraulic_power_W']:.3g} W (gross {m['mean_abs_hydraulic_power_W']:.3g} W)",
