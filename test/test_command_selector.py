@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from suspension_plant.command_selector import CommandSelector
+from suspension_plant.command_selector import CommandSelector, parse_swap, parse_swaps, swap_ticks
 
 DT, U_MAX = 1e-3, 1e-3
 
@@ -85,3 +85,80 @@ def test_realtime_holds_the_latest_command_until_it_is_stale():
     assert list(_apply(sel, 1, now=0.005)) == [1e-4] * 4      # late, still fresh: held, no fault
     assert list(_apply(sel, 2, now=0.02)) == [0.0] * 4        # stale: passive
     assert {f["kind"] for f in sel.faults} == {"passive"} and sel.missed == [2] * 4
+
+
+def test_a_standby_that_never_spoke_is_not_waited_for_until_it_does():
+    sel = CommandSelector(["sliding", "adaptive"], "sliding", DT, U_MAX, standby_lag=5)
+    _send(sel, 0, 0, [1e-4] * 4)
+    assert sel.missing_corners(0) == []            # tick 0 does not wait for it (e.g. started unconfigured)
+    assert sel.lagging_standby(100) == []          # nor does any later tick
+    assert "has not sent a command" in sel.refusal("adaptive", 100, 0.0)
+    for i in range(4):                             # activated later: it counts once every corner spoke
+        sel.receive(1, i, 100, 2e-4, 0.0, 100)
+    assert sel.refusal("adaptive", 100, 0.0) is None
+    assert sel.lagging_standby(106) == [1]         # and from then on lockstep waits when it lags
+
+
+def _two_sets_at_tick(k, standby_speaks=True):
+    sel = CommandSelector(["sliding", "adaptive"], "sliding", DT, U_MAX)
+    _send(sel, 0, k, [1e-4] * 4)
+    if standby_speaks:
+        _send(sel, 1, k, [2e-4] * 4)
+    return sel
+
+
+def test_a_scheduled_swap_at_tick_0_waits_for_the_new_sets_commands_and_applies():
+    sel = CommandSelector(["sliding", "adaptive"], "sliding", DT, U_MAX)
+    sel.swap("adaptive", 0, scheduled=True)
+    assert sel.missing_corners(0) == [(j, i) for j in (0, 1) for i in range(4)]   # both sets, until applied
+    _send(sel, 0, 0, [1e-4] * 4)
+    _send(sel, 1, 0, [2e-4] * 4)
+    assert sel.missing_corners(0) == []
+    assert list(_apply(sel, 0)) == [2e-4] * 4
+    assert sel.swaps == [{"t": 0.0, "from": "sliding", "to": "adaptive", "tick": 0, "gap_s": 0.0}]
+    assert sel.refusals == [] and sel.pending is None
+
+
+def test_a_refused_scheduled_swap_is_kept_with_its_reason_and_the_old_set_applies():
+    sel = _two_sets_at_tick(0, standby_speaks=False)
+    sel.swap("adaptive", 0, scheduled=True)
+    assert sel.missing_corners(0) == [(1, i) for i in range(4)]   # lockstep waits for it (up to the timeout)
+    assert list(_apply(sel, 0)) == [1e-4] * 4 and sel.applied_swap is None
+    assert sel.selected_name == "sliding" and sel.swaps == []
+    assert sel.refusals == [{"t": 0.0, "tick": 0, "to": "adaptive",
+                             "reason": "controller set 'adaptive' has not sent a command for every corner yet "
+                                       "(are its nodes active?)"}]
+    assert sel.missing_corners(1) == [(0, i) for i in range(4)]   # no longer waited for
+
+
+def test_a_second_swap_while_one_is_pending_is_refused():
+    sel = CommandSelector(["sliding", "adaptive", "skyhook"], "sliding", DT, U_MAX)
+    for j in range(3):
+        _send(sel, j, 3, [1e-4 * (j + 1)] * 4)
+    assert sel.refusal("adaptive", 3, 0.0) is None
+    sel.swap("adaptive", 3)                                  # asked for at run time: checked above
+    assert sel.refusal("skyhook", 3, 0.0) == "a swap to 'adaptive' is pending at tick 3"
+    sel.swap("skyhook", 3, scheduled=True)                   # the schedule's own swap at the same tick
+    assert [(r["to"], r["reason"]) for r in sel.refusals] == [("skyhook", "a swap to 'adaptive' is pending at tick 3")]
+    assert list(_apply(sel, 3)) == [2e-4] * 4
+    assert sel.swaps == [{"t": 3e-3, "from": "sliding", "to": "adaptive", "tick": 3, "gap_s": 0.0}]
+    assert sel.refusal("skyhook", 4, 0.0) is None            # applied: the next swap may be asked for
+
+
+@pytest.mark.parametrize("text", ["inf:adaptive", "nan:adaptive", "-1:adaptive", "x:adaptive", "1.0:", "1.0"])
+def test_a_bad_swap_is_refused_naming_it(text):
+    with pytest.raises(ValueError, match="expected T:SET with a finite T >= 0"):
+        parse_swap(text)
+
+
+def test_swap_ticks_orders_the_schedule_and_refuses_what_would_never_apply():
+    sets, n = ["sliding", "adaptive"], 1000
+    assert parse_swaps(" 0.6:adaptive; 0:sliding ;") == [(0.6, "adaptive"), (0.0, "sliding")]
+    assert swap_ticks([(0.6, "adaptive"), (0.0, "sliding")], sets, DT, n) == [(0, "sliding"), (600, "adaptive")]
+    assert swap_ticks([(0.9994, "adaptive")], sets, DT, n) == [(999, "adaptive")]
+    with pytest.raises(ValueError, match="before the end of the run"):
+        swap_ticks([(1.0, "adaptive")], sets, DT, n)
+    with pytest.raises(ValueError, match="no controller set 'skyhook'"):
+        swap_ticks([(0.5, "skyhook")], sets, DT, n)
+    with pytest.raises(ValueError, match="one swap per tick"):
+        swap_ticks([(0.5, "adaptive"), (0.5002, "sliding")], sets, DT, n)

@@ -37,11 +37,11 @@ def _config(*sets):
                                           "road_generator.seed=1", *sets])
 
 
-def _graph_run(tmp_path_factory, composed, offset, realtime=False, sets=(), duration=DURATION):
+def _graph_run(tmp_path_factory, composed, offset, realtime=False, sets=(), duration=DURATION, extra=()):
     out = tmp_path_factory.mktemp("composed" if composed else "multi")
     config = _config(*sets)
     (out / "params.yaml").write_text(config.to_ros_yaml())
-    plan = graph_plan(CONTROLLER, duration, out / "params.yaml", out / "run.mcap", realtime=realtime)
+    plan = graph_plan(CONTROLLER, duration, out / "params.yaml", out / "run.mcap", realtime=realtime, extra=extra)
     launched = launch(plan, str(out), _domain(offset), composed=composed, timeout=120)
     mode = "realtime" if realtime else "lockstep"
     report = build_report(out / "run.mcap", config, CONTROLLER, mode, launched["nodes"], duration)
@@ -151,7 +151,9 @@ def test_bad_parameter_stops_a_node_with_its_reason(tmp_path):
 
 def test_real_time_paces_to_the_wall_clock_and_reports_its_timing(tmp_path_factory):
     # 500 Hz composed: a rate this graph can hold; the checks do not depend on how well it holds it
-    rt = _graph_run(tmp_path_factory, True, 5, realtime=True, sets=("control_rate_hz=500",), duration=0.6)
+    # (a command counts as stale after 1 s, not 50 ms, so only a tick without any command is a fault)
+    rt = _graph_run(tmp_path_factory, True, 5, realtime=True, sets=("control_rate_hz=500",), duration=0.6,
+                    extra=[("/plant", ["-p", "command_stale_time:=1.0"])])
     report = rt["report"]
     assert report["mode"] == "realtime"
     assert report["real_time_factor"] <= 1.02  # never ahead of the wall clock (start-up excluded)
@@ -160,3 +162,4 @@ def test_real_time_paces_to_the_wall_clock_and_reports_its_timing(tmp_path_facto
     assert all(v["expected"] == v["recorded"] for v in report["topics"].values()), report["topics"]
     ticks = round(0.6 * 500)
     assert report["topics"]["/clock"]["recorded"] == ticks + 1
+    assert report["faults"] == []   # tick 0 waited for its commands: no corner starts passive

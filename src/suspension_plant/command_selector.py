@@ -12,10 +12,17 @@ tick; the selector keeps the latest of each and applies, at tick k, the selected
 
 Each outage is a fault interval {corner, kind, start, end} (kind held, passive, invalid or
 implausible; start and end are the sim times of its first and last tick). A swap to another set
-applies from a tick on as a whole: in lockstep that tick waits for the new set's commands
-stamped with it, so no tick mixes two sets or has none; its `gap_s` is how much older than the
-tick the new set's oldest applied command is (0 in lockstep; at most a period in real time when
-the standby keeps up).
+applies from a tick on as a whole: it is pending from the moment it is asked for until that
+tick's commands are applied, and in lockstep that tick waits for the new set's commands stamped
+with it, so no tick mixes two sets or has none; its `gap_s` is how much older than the tick the
+new set's oldest applied command is (0 in lockstep; at most a period in real time when the
+standby keeps up). A scheduled swap is checked when its tick is applied (the new set has had its
+chance to send that tick's commands); a refused one is kept in `refusals`. One swap at a time: a
+second one while one is pending is refused.
+
+A standby set is not waited for until it has sent a command for every corner (a set started
+unconfigured, to be activated later, costs nothing), then only when it falls more than
+`standby_lag` ticks behind.
 """
 
 import math
@@ -43,7 +50,7 @@ class CommandSelector:
         self.tick = [[-1] * N for _ in range(size)]
         self.flow = [[0.0] * N for _ in range(size)]
         self.at = [[-math.inf] * N for _ in range(size)]
-        self.stale = [False] * size
+        self.stale = [j != self.selected for j in range(size)]  # a standby counts once it has spoken
         self.received = {name: dict.fromkeys(CORNERS, 0) for name in self.sets}
         self.missing = [0] * N
         self.passive = [False] * N
@@ -52,8 +59,9 @@ class CommandSelector:
         self.open = [None] * N
         self.faults = []
         self.swaps = []
+        self.refusals = []
         self.changed = False  # a fault opened or closed since the node last looked
-        self._new_swap = None
+        self.pending = None  # the swap asked for, applied with the next tick: {"to", "scheduled"}
         self.applied_swap = None
 
     def index(self, name):
@@ -87,10 +95,12 @@ class CommandSelector:
         return min(self.tick[j])
 
     # ---------------------------------------------------------------- lockstep waiting
-    def missing_corners(self, k, every_set=False):
+    def missing_corners(self, k):
         """Corners (set index, corner index) whose command stamped k lockstep still waits for:
-        the selected set's corners that are not passive (with `every_set`, tick 0: every set's)."""
-        sets = range(len(self.sets)) if every_set else [self.selected]
+        the selected set's corners that are not passive, and those of a set a swap is pending to."""
+        sets = [self.selected]
+        if self.pending is not None and self.pending["to"] != self.selected:
+            sets.append(self.pending["to"])
         return [(j, i) for j in sets for i in range(N)
                 if self.tick[j][i] != k and not (j == self.selected and self.passive[i])]
 
@@ -106,11 +116,18 @@ class CommandSelector:
 
     # ---------------------------------------------------------------- swaps
     def refusal(self, name, k, now):
-        """Why set `name` cannot be selected at tick k (None: it can)."""
+        """Why a swap to set `name` cannot be asked for at tick k (None: it can)."""
+        if self.pending is not None:
+            return self._pending_reason(k)
         try:
             j = self.index(name)
         except ValueError as exc:
             return str(exc)
+        return self._unready(j, k, now)
+
+    def _unready(self, j, k, now):
+        """Why set j cannot be selected at tick k (None: it can)."""
+        name = self.sets[j]
         if j == self.selected:
             return f"controller set {name!r} is selected already"
         if self.oldest(j) < 0:
@@ -121,28 +138,52 @@ class CommandSelector:
             return f"controller set {name!r} sent no command for {now - min(self.at[j]):.3f} s"
         return None
 
-    def swap(self, name, k):
-        """Select set `name` from tick k on (the first tick whose commands are not applied yet)."""
+    def swap(self, name, k, scheduled=False):
+        """Ask for set `name` from tick k on (the first tick whose commands are not applied yet).
+        A swap asked for at run time has been checked with `refusal` already (its answer is
+        immediate); a `scheduled` one is checked when tick k is applied. Refused (kept in
+        `refusals`) while another swap is pending."""
         j = self.index(name)
-        self._new_swap = {"t": k * self.dt, "from": self.selected_name, "to": name, "tick": k}
-        self.selected = j
-        self.missing = [0] * N
-        self.passive = [False] * N
+        if self.pending is not None:
+            self._refuse(name, k, self._pending_reason(k))
+        else:
+            self.pending = {"to": j, "scheduled": scheduled}
+
+    def _pending_reason(self, k):
+        return f"a swap to {self.sets[self.pending['to']]!r} is pending at tick {k}"
+
+    def _refuse(self, name, k, reason):
+        self.refusals.append({"t": k * self.dt, "tick": k, "to": name, "reason": reason})
 
     # ---------------------------------------------------------------- the tick
     def apply(self, k, now, u):
         """Write the commands (4,) applied over [t_k, t_k+1] into u[0, :], with the fault bookkeeping;
         `applied_swap` is then the swap event that took effect at this tick, or None."""
+        self.applied_swap = self._take_pending(k, now)
         j = self.selected
-        self.applied_swap, self._new_swap = self._new_swap, None
-        if self.applied_swap is not None:
-            self.applied_swap["gap_s"] = max(0, k - self.oldest(j)) * self.dt
-            self.swaps.append(self.applied_swap)
         for i in range(N):
             value, kind = self._corner(j, i, k, now)
             u[0, i] = value
             self._track(i, kind, k)
         return u
+
+    def _take_pending(self, k, now):
+        """The swap event of the pending swap if it applies at tick k (None if none or refused)."""
+        pending, self.pending = self.pending, None
+        if pending is None:
+            return None
+        j = pending["to"]
+        reason = self._unready(j, k, now) if pending["scheduled"] else None
+        if reason:
+            self._refuse(self.sets[j], k, reason)
+            return None
+        event = {"t": k * self.dt, "from": self.selected_name, "to": self.sets[j], "tick": k,
+                 "gap_s": max(0, k - self.oldest(j)) * self.dt}
+        self.swaps.append(event)
+        self.selected = j
+        self.missing = [0] * N
+        self.passive = [False] * N
+        return event
 
     def _corner(self, j, i, k, now):
         """(applied flow, fault kind or None) of corner i at tick k from set j."""
@@ -186,3 +227,39 @@ class CommandSelector:
     def open_faults(self):
         """The fault intervals still open, as 'corner kind since t' strings."""
         return [f"{f['corner']} {f['kind']} since t = {f['start']:.4f} s" for f in self.open if f is not None]
+
+
+def parse_swap(text):
+    """(t [s], set name) of one scheduled swap 'T:SET'; ValueError naming it."""
+    t, sep, name = text.strip().partition(":")
+    try:
+        value = float(t)
+    except ValueError:
+        value = math.nan
+    if not sep or not name.strip() or not (math.isfinite(value) and value >= 0.0):
+        raise ValueError(f"swap {text.strip()!r}: expected T:SET with a finite T >= 0 [s], e.g. 2.0:adaptive")
+    return value, name.strip()
+
+
+def parse_swaps(text):
+    """The (t [s], set name) of a ';'-separated list of 'T:SET' ('' gives none)."""
+    return [parse_swap(part) for part in text.split(";") if part.strip()]
+
+
+def swap_ticks(swaps, sets, dt, n):
+    """The schedule [(tick, set name)] in tick order of swaps [(t [s], name)] in a run of n ticks
+    of dt [s]; ValueError naming a swap to a set not in `sets`, one that would never apply (a
+    swap at tick k applies from [t_k, t_k+1], so k < n) or two at one tick."""
+    out = []
+    for t, name in swaps:
+        if name not in sets:
+            raise ValueError(f"swap {t:g}:{name}: no controller set {name!r} (sets: {', '.join(sets)})")
+        tick = int(round(t / dt))
+        if tick >= n:
+            raise ValueError(f"swap {t:g}:{name}: T must be before the end of the run ({n * dt:g} s)")
+        out.append((tick, name))
+    out.sort(key=lambda entry: entry[0])
+    for (a, first), (b, second) in zip(out, out[1:]):
+        if a == b:
+            raise ValueError(f"swaps to {first} and {second} at one tick ({a * dt:g} s): one swap per tick")
+    return out

@@ -14,14 +14,19 @@ Lockstep (default): it steps when it holds (1) the command stamped t_k of every 
 selected set that is not passive, (2) road sample k+1, (3) an acknowledgement from the recorder
 of tick k - recorder_lag or later, (4) the commands of every standby set up to tick
 k - standby_lag (so a standby drops nothing and stays deterministic; one silent for
-`command_timeout` is no longer waited for and cannot be selected until it catches up). Tick 0
-waits for every set. A corner whose command does not come within `command_timeout` [s] holds its
-last command for that tick; after `missing_ticks_passive` such ticks in a row its valve is closed
-(u = 0) and it is no longer waited for until it speaks again.
+`command_timeout` is no longer waited for and cannot be selected until it catches up; one that
+has not yet sent a command for every corner, e.g. started unconfigured, is not waited for).
+A corner whose command does not come within `command_timeout` [s] (`startup_timeout` at tick 0)
+holds its last command for that tick; after `missing_ticks_passive` such ticks in a row its valve
+is closed (u = 0) and it is no longer waited for until it speaks again. A swap (`swap_at` or
+`controller_set`) is pending until the commands of its tick are applied; that tick also waits
+for the new set's commands, and a scheduled swap is checked then (refused ones are in the status,
+`swap_refusals`).
 
-Real time (`realtime: true`): the plant steps on a steady-clock timer at the control period with
-the latest commands, counting late and missing commands, jitter and deadline misses; a corner
-whose latest command is older than `command_stale_time` [s] (steady clock) is passive.
+Real time (`realtime: true`): tick 0 waits for its commands as in lockstep; then the plant steps
+on a steady-clock timer at the control period with the latest commands, counting late and
+missing commands, jitter and deadline misses; a corner whose latest command is older than
+`command_stale_time` [s] (steady clock) is passive.
 
 Watchdog, both modes: a command that is NaN, infinite or beyond `plausible_flow_factor` x u_max
 closes the valve for that tick (a command above u_max merely saturates, counted by the plant).
@@ -49,6 +54,7 @@ from .plant import Plant, PlantFault
 
 
 def _node_class():
+    from diagnostic_msgs.msg import DiagnosticArray
     from geometry_msgs.msg import AccelStamped
     from nav_msgs.msg import Odometry
     from rosgraph_msgs.msg import Clock
@@ -73,8 +79,8 @@ def _node_class():
                            "closed (u = 0) and it is no longer waited for [-]", low=1, high=1000000, read_only=False),
                 LocalParam("recorder_lag", 20, "lockstep: ticks the recorder may lag behind (0: do not wait) [-]",
                            low=0, high=400),
-                LocalParam("startup_timeout", 30.0, "lockstep: wall time tick 0 waits for the first command of "
-                           "every corner (nodes start, discover and load their code) [s]", low=1e-3, high=600.0),
+                LocalParam("startup_timeout", 30.0, "wall time tick 0 waits for the first command of every "
+                           "corner, real time too (nodes start, discover and load their code) [s]", low=1e-3, high=600.0),
                 LocalParam("input_timeout", 10.0, "wall time without road sample or recorder progress after "
                            "which the run fails [s]", low=0.1, high=3600.0, read_only=False),
                 LocalParam("graph", T.node_keys(), "fully qualified names of the graph's nodes"),
@@ -119,6 +125,8 @@ def _node_class():
                 self.strut_pubs = [pub(JointState, f"{c}/{T.STRUT_STATE}") for c in CORNERS]
                 self.corners_pub = pub(JointState, T.PLANT_CORNERS)
                 self._command_inputs(graph, qos)
+                self.swap_pub = pub(DiagnosticArray, T.CONTROLLER_SWAP, T.status_qos()) \
+                    if len(self.selector.sets) > 1 else None
                 self.wait_recorder = "/metrics" in graph and not self.realtime and self.param("recorder_lag") > 0
                 if self.wait_recorder:
                     self.create_subscription(Header, T.RECORDER_ACK, self.on_ack, T.status_qos())
@@ -146,26 +154,24 @@ def _node_class():
         def _command_inputs(self, graph, qos):
             """Subscriptions to every controller set's valve commands, the selector, the swap plan."""
             from suspension_sil.fault_injection import FaultSpecError, parse_faults, received
-            from .command_selector import CommandSelector
+            from .command_selector import CommandSelector, parse_swaps, swap_ticks
             sets = T.controller_sets(graph)
             names = [self.param("controller")] + [prefix.strip("/") for prefix, _ in sets[1:]]
             try:
                 specs = parse_faults(self.param("faults"))
                 self.selector = CommandSelector(names, self.param("controller_set") or names[0], self.dt,
                                                 self.config.shared["valve.max_flow"], self.realtime)
-                self.schedule = swap_schedule(self.param("swap_at"), names, self.dt)
+                self.schedule = swap_ticks(parse_swaps(self.param("swap_at")), names, self.dt, self.n)
             except (FaultSpecError, ValueError) as exc:
                 raise SystemExit(f"{self.get_fully_qualified_name()}: {exc}") from None
             self._sync_selector()
             self.command_faults = {}
+            self._refusals_said = 0
             for j, (prefix, _) in enumerate(sets):
                 for i, c in enumerate(CORNERS):
                     topic = prefix + T.corner_topic(c, T.VALVE_COMMAND)
                     self.command_faults[j, i] = received(specs, topic, self.n)
                     self.create_subscription(JointState, topic, lambda msg, j=j, i=i: self.on_command(j, i, msg), qos)
-            from diagnostic_msgs.msg import DiagnosticArray
-            self.swap_pub = self.create_publisher(DiagnosticArray, T.CONTROLLER_SWAP, T.status_qos()) \
-                if len(sets) > 1 else None
 
         def _sync_selector(self):
             sel = self.selector
@@ -241,14 +247,11 @@ def _node_class():
             if self.wait_recorder and self.acked < k - self.param("recorder_lag"):
                 return f"recorder acknowledgement of t = {(k - self.param('recorder_lag')) * self.dt:.4f} s " \
                        "(is metrics running?)"
-            if not self.realtime and not self.timed_out and self._missing_corners():
+            if (not self.realtime or k == 0) and not self.timed_out and self.selector.missing_corners(k):
                 return "commands"
             if not self.realtime and self.selector.lagging_standby(k):
                 return "standby commands"
             return None
-
-        def _missing_corners(self):
-            return self.selector.missing_corners(self.k, every_set=self.k == 0)
 
         def advance(self):
             if not self.ready or self.finished:
@@ -292,6 +295,7 @@ def _node_class():
             sel.apply(self.k, time.monotonic(), self._u)
             if sel.applied_swap is not None:
                 self._publish_swap(sel.applied_swap)
+            self._say_refusals()
             if sel.changed:
                 sel.changed = False
                 for f in sel.open_faults():
@@ -307,7 +311,7 @@ def _node_class():
                                   values=[KeyValue(key=key, value=json.dumps(v)) for key, v in event.items()])
             arr = DiagnosticArray(status=[st])
             T.tick_stamp(arr.header.stamp, event["tick"], self.dt_ns)
-            self.send(self.swap_pub, T.CONTROLLER_SWAP, arr)
+            self.send(*self.swap_pub, arr)
             self.publish_diagnostics()
 
         def check_parameter_change(self, changes):
@@ -341,14 +345,20 @@ def _node_class():
             self.publish_outputs()
 
         def _scheduled_swap(self):
-            # before the tick's outputs go out: lockstep then waits for the new set's commands of it
-            if not self.is_passive and self.schedule and self.schedule[0][0] <= self.k:
-                name = self.schedule.pop(0)[1]
-                reason = self.selector.refusal(name, self.k, time.monotonic())
-                if reason:
-                    self.get_logger().error(f"scheduled swap at t = {self.k * self.dt:.4f} s refused: {reason}")
-                else:
-                    self.selector.swap(name, self.k)
+            # pending before the tick's outputs go out: lockstep then waits for the new set's commands
+            # of it, and the swap is checked when they are applied
+            while not self.is_passive and self.schedule and self.schedule[0][0] <= self.k:
+                self.selector.swap(self.schedule.pop(0)[1], self.k, scheduled=True)
+                self._say_refusals()
+
+        def _say_refusals(self):
+            refusals = self.selector.refusals
+            if len(refusals) == self._refusals_said:
+                return
+            for r in refusals[self._refusals_said:]:
+                self.get_logger().error(f"scheduled swap to {r['to']} at t = {r['t']:.4f} s refused: {r['reason']}")
+            self._refusals_said = len(refusals)
+            self.publish_diagnostics()
 
         def publish_outputs(self):
             y, k, msgs = self.plant.outputs[0], self.k, self.msgs
@@ -385,9 +395,9 @@ def _node_class():
                 return
             if not self.is_passive:
                 if self.realtime and time.monotonic() - self.wait_since < self.param("command_timeout") \
-                        and self._missing_corners():
+                        and self.selector.missing_corners(self.k):
                     return
-                if not self.realtime and self._missing_corners() and not self.timed_out:
+                if not self.realtime and self.selector.missing_corners(self.k) and not self.timed_out:
                     return
                 if self.wait_recorder and self.acked < self.n:
                     return
@@ -405,11 +415,10 @@ def _node_class():
                 values.update(liftoff_time_s=c[0].tolist(), bump_stop_time_s=c[1].tolist(),
                               valve_saturated_ticks=[int(v) for v in c[2]],
                               static_force=np.asarray(self.static_force).ravel().tolist())
-            faults = []
             if not self.is_passive:
                 sel = self.selector
-                faults = sel.faults
-                values.update(received=sel.received, faults=faults, swaps=sel.swaps, controller_set=sel.selected_name,
+                values.update(received=sel.received, faults=sel.faults, swaps=sel.swaps, swap_refusals=sel.refusals,
+                              controller_set=sel.selected_name,
                               missed_commands=dict(zip(CORNERS, sel.missed)),
                               late_commands=dict(zip(CORNERS, sel.late)))
             if self.wall_start is not None:
@@ -420,32 +429,13 @@ def _node_class():
                 j = np.abs(np.array(self.jitter))
                 values.update(jitter_mean_s=float(np.mean(j)), jitter_p99_s=float(np.percentile(j, 99)),
                               jitter_max_s=float(np.max(j)), deadline_misses=self.deadline_misses)
-            level = 1 if faults else 0
             msg = "finished" if self.finished else f"t = {self.k * self.dt:.3f} s"
             open_faults = [] if self.is_passive else self.selector.open_faults()
             if open_faults:
                 msg += "; " + "; ".join(open_faults)
-            return level, msg, values
+            return (1 if open_faults else 0), msg, values
 
     return PlantNode
-
-
-def swap_schedule(text, sets, dt):
-    """[(tick, set name)] of a `swap_at` value 'T:SET;T:SET' (sim time [s]), in time order;
-    ValueError naming a bad entry."""
-    out = []
-    for item in (part.strip() for part in text.split(";")):
-        if not item:
-            continue
-        t, sep, name = item.partition(":")
-        try:
-            tick = int(round(float(t) / dt))
-        except ValueError:
-            tick = -1
-        if not sep or tick < 0 or name not in sets:
-            raise ValueError(f"swap_at {item!r}: expected T:SET with T >= 0 [s] and SET one of {', '.join(sets)}")
-        out.append((tick, name))
-    return sorted(out)
 
 
 def main(args=None):
