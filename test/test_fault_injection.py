@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from suspension_sil.fault_injection import FaultSpecError, ReceivedTopic, parse_faults, received
+from suspension_sil.fault_injection import FaultSpecError, ReceivedTopic, parse_faults, received, received_specs
 
 N = 2000
 
@@ -72,3 +72,22 @@ def test_bad_specs_are_refused_naming_the_problem(spec, words):
     for w in words:
         assert w in str(err.value)
     assert spec.split(":")[0] in str(err.value)
+
+
+def test_a_fault_on_a_topic_no_node_receives_is_refused_naming_it():
+    received_topics = {"/fr/strut_state", "/fr/valve_command", "/clock"}
+    specs = received_specs(["/fr/strut_state.stroke:noise=1;/fr/valve_command:drop=0.1"], received_topics)
+    assert [s.topic for s in specs] == ["/fr/strut_state", "/fr/valve_command"]
+    with pytest.raises(FaultSpecError) as err:
+        received_specs(["/fr/strut_state:delay=1", "/xx/strut_state.stroke:noise=1"], received_topics)
+    assert "fault '/xx/strut_state.stroke:noise=1': no node of this graph receives /xx/strut_state" in str(err.value)
+    assert "/fr/strut_state, /fr/valve_command" in str(err.value) and "/clock" not in str(err.value)
+
+
+@pytest.mark.parametrize("spec, topic", [("/xx/strut_state.stroke:noise=1", "/xx/strut_state"),
+                                         ("/adaptive/fr/valve_command:drop=0.1", "/adaptive/fr/valve_command")])
+def test_run_refuses_a_fault_nobody_would_receive_before_starting_anything(tmp_path, capsys, spec, topic):
+    from suspension_sil.cli import main as cli
+    assert cli(["run", "--duration", "0.1", "--out", str(tmp_path / "o"), "--fault", spec]) == 2
+    assert f"fault {spec!r}: no node of this graph receives {topic}" in capsys.readouterr().err
+    assert not (tmp_path / "o" / "logs").exists()     # no node was started

@@ -1,5 +1,6 @@
 """Controller sets on a running graph: a hot-standby adaptive set, a swap at one tick boundary
-(lockstep), bumpless, recorded and reported. One 1 s multi-process run shared by the tests."""
+(lockstep), bumpless, recorded and reported, and a refused one reported. One 1 s multi-process run
+shared by the graph tests; the `swap` command's logic and the CLI's checks without a graph."""
 
 import os
 import warnings
@@ -17,7 +18,7 @@ from suspension_sil.report import build_report  # noqa: E402
 from suspension_sil.scenario import scenario_road  # noqa: E402
 from suspension_sil.simulate import run  # noqa: E402
 
-DURATION, DT, SWAP_AT = 1.0, 1e-3, 0.6
+DURATION, DT, SWAP_AT, REFUSED_AT = 1.0, 1e-3, 0.6, 0.9
 SWAP_TICK = int(round(SWAP_AT / DT))
 
 
@@ -36,7 +37,7 @@ def swapped(tmp_path_factory):
     config = _config()
     (out / "params.yaml").write_text(config.to_ros_yaml())
     plan = graph_plan("sliding", DURATION, out / "params.yaml", out / "run.mcap", standby=["adaptive"],
-                      swap_at=[(SWAP_AT, "adaptive")])
+                      swap_at=[(SWAP_AT, "adaptive"), (REFUSED_AT, "adaptive")])
     domain = 1 + (os.getpid() * 3 + 20) % 101
     launched = launch(plan, str(out), domain, timeout=180)
     report = build_report(out / "run.mcap", config, "sliding", "lockstep", launched["nodes"], DURATION)
@@ -63,6 +64,8 @@ def test_swap_is_reported_and_recorded(swapped):
     report = swapped["report"]
     assert report["swaps"] == [{"t": pytest.approx(SWAP_AT), "from": "sliding", "to": "adaptive"}]
     assert report["swap_gaps_s"] == [0.0] and report["faults"] == []
+    assert report["swap_refusals"] == [{"t": pytest.approx(REFUSED_AT), "tick": round(REFUSED_AT / DT),
+                                        "to": "adaptive", "reason": "controller set 'adaptive' is selected already"}]
     first, second = report["segments"]
     assert (first["controller"], second["controller"]) == ("sliding", "adaptive")
     assert first["end"] == second["start"] == pytest.approx(SWAP_AT) and second["end"] == pytest.approx(DURATION)
@@ -96,3 +99,63 @@ def test_swap_is_bumpless(swapped):
     steady = change[int(0.5 / DT):SWAP_TICK - 1]      # after the warm-up, before the swap
     across = change[SWAP_TICK:SWAP_TICK + 2]          # the first two ticks driven by the new set
     assert np.all(across <= steady.max(axis=0)), (across, steady.max(axis=0))
+
+
+class FakeClient:
+    """The plant side of `swap` as a scripted double: a graph whose scheduled swap has selected
+    the adaptive set already (the plant's controller_set parameter still says '')."""
+
+    def __init__(self):
+        self.events, self.calls = [], []
+        self.executor = self
+
+    def spin_once(self, timeout_sec=0.0):
+        pass
+
+    def parameter(self, node, name, timeout):
+        return {"graph": T.node_keys(True, [("adaptive", True)]), "controller": "sliding",
+                "controller_set": ""}[name]
+
+    def lifecycle(self, node, timeout):
+        return "active"
+
+    def follow_swaps(self, timeout):
+        self.calls.append("follow")
+
+    def set_parameter(self, node, name, value, timeout):
+        from rcl_interfaces.msg import SetParametersResult
+        self.calls.append(("set", value))
+        self.events.append({"t": 0.8, "from": "adaptive", "to": value, "tick": 800, "gap_s": 0.0})
+        return SetParametersResult(successful=True)
+
+    def transition(self, node, transition_id, timeout):
+        self.calls.append(("transition", node, transition_id))
+
+
+def test_swap_retires_the_set_the_plant_applied_before_and_listens_before_it_asks():
+    from lifecycle_msgs.msg import Transition
+
+    from suspension_sil.commands.swap import swap
+    client = FakeClient()
+    event = swap(client, "sliding", True, 5.0)
+    assert event["from"] == "adaptive"
+    assert client.calls.index("follow") < client.calls.index(("set", "sliding"))
+    retired = [c[1] for c in client.calls if c[0] == "transition"]
+    assert retired == ["/adaptive/rr/strut_controller", "/adaptive/rl/strut_controller",
+                       "/adaptive/fl/strut_controller", "/adaptive/fr/strut_controller", "/adaptive/body_controller"]
+    assert {c[2] for c in client.calls if c[0] == "transition"} == {Transition.TRANSITION_DEACTIVATE}
+
+
+@pytest.mark.parametrize("args, message", [
+    (["--swap-at", "inf:adaptive"], "swap 'inf:adaptive': expected T:SET with a finite T >= 0"),
+    (["--swap-at", "1.0:adaptive"], "swap 1:adaptive: T must be before the end of the run (1 s)"),
+    (["--swap-at", "0.5:adaptive", "--swap-at", "0.5:skyhook"], "one swap per tick"),
+])
+def test_run_refuses_a_swap_that_cannot_apply_before_starting_anything(tmp_path, capsys, args, message):
+    from suspension_sil.cli import main as cli
+    try:
+        code = cli(["run", "--duration", "1", "--out", str(tmp_path / "o"), *args])
+    except SystemExit as exc:  # argparse's own usage errors
+        code = exc.code
+    assert code == 2 and message in capsys.readouterr().err
+    assert not (tmp_path / "o" / "logs").exists()

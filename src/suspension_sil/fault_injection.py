@@ -97,6 +97,19 @@ def parse_faults(text):
     return [parse_spec(part) for part in text.split(";") if part.strip()]
 
 
+def received_specs(texts, topics):
+    """The FaultSpecs of the spec strings `texts`; FaultSpecError naming the first spec whose topic
+    is not one of `topics` (those the graph's nodes receive: a fault elsewhere would do nothing)."""
+    specs = []
+    for text in texts:
+        for spec in parse_faults(text):
+            if spec.topic not in topics:
+                raise FaultSpecError(f"fault {text!r}: no node of this graph receives {spec.topic}; "
+                                     f"faults apply to {', '.join(sorted(t for t in topics if topic_kind(t)))}")
+            specs.append(spec)
+    return specs
+
+
 class ReceivedTopic:
     """The faults of one received topic, applied to the value arrays of its messages tick by tick.
 

@@ -124,6 +124,7 @@ def build_report(bag, config, controller, mode, nodes, duration):
             "faults": plant.get("faults", []), "nodes": list(nodes), "topics": topics,
             "swaps": [{"t": e["t"], "from": e["from"], "to": e["to"]} for e in swaps], "segments": segments,
             "swap_gaps_s": [e.get("gap_s") for e in swaps],
+            "swap_refusals": plant.get("swap_refusals", []),
             "node_status": {k: {"level": v["level"], "message": v["message"]} for k, v in statuses.items()},
             "traces": tr}
 

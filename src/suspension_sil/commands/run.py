@@ -42,14 +42,11 @@ def road_from_args(bag):
 
 
 def _swap(text):
-    t, sep, name = text.partition(":")
+    from suspension_plant.command_selector import parse_swap
     try:
-        value = float(t)
-    except ValueError:
-        value = -1.0
-    if not sep or not name or value < 0:
-        raise argparse.ArgumentTypeError(f"{text!r}: expected T:SET, e.g. 2.0:adaptive")
-    return value, name
+        return parse_swap(text)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
 
 
 def main(args):
@@ -64,16 +61,22 @@ def main(args):
     (out / "params.yaml").write_text(config.to_ros_yaml())
     command_line = "suspension-sil " + shlex.join(sys.argv[1:])
     from suspension_controller import registry
-    from ..fault_injection import FaultSpecError, parse_faults
+    from suspension_plant.command_selector import swap_ticks
+    from .. import topics as T
+    from ..fault_injection import FaultSpecError, received_specs
     standby = args.standby + [name for _, name in args.swap_at]
     unknown = [name for name in standby if name not in registry.names()]
     try:
         if unknown:
             raise ValueError(f"unknown controller {unknown[0]!r}; known: {', '.join(registry.names())}")
-        parse_faults(";".join(args.fault))
         plan = graph_plan(args.controller, args.duration, out / "params.yaml", out / "run.mcap", args.realtime,
                           command_line, standby=standby, swap_at=args.swap_at, faults=args.fault,
                           extra=road_from_args(args.road_from))
+        rate = config.shared["control_rate_hz"]
+        swap_ticks(args.swap_at, [args.controller] + standby, 1.0 / rate, int(round(args.duration * rate)))
+        # the recorder receives every topic but records it clean: a fault only it would see does nothing
+        received_specs(args.fault, {t.name for t in T.topics([s.fqn for s in plan])
+                                    if set(t.subscribers) - {"/metrics"}})
     except (ValueError, FaultSpecError) as exc:
         print(f"suspension-sil run: {exc}", file=sys.stderr)
         return 2
@@ -98,9 +101,13 @@ def main(args):
                   composed=args.composed, domain_id=domain, dead_nodes=launched["dead"],
                   launcher_wall_time_s=launched["wall_time_s"])
     report = write_report(report, out)
+    for r in report["swap_refusals"]:
+        print(f"suspension-sil run: the swap to {r['to']} at t = {r['t']:g} s was refused: {r['reason']}",
+              file=sys.stderr)
+    failed = 1 if report["swap_refusals"] else 0
     if args.json:
         print_json(report)
-        return 0
+        return failed
     print(summary({"controller": args.controller, "preset": args.preset, "road": args.road, "power": args.power,
                    "seed": args.seed, "duration_s": args.duration, **report}))
     bad = {t: v for t, v in report["topics"].items() if v["expected"] is not None and v["expected"] != v["recorded"]}
@@ -117,4 +124,4 @@ def main(args):
         print(f"  jitter mean {1e6 * t.get('jitter_mean_s', 0):.0f} us, p99 {1e6 * t.get('jitter_p99_s', 0):.0f} us, "
               f"deadline misses {t.get('deadline_misses')}, missed commands {t.get('missed_commands')}")
     print(f"  written: {out / 'run.mcap'}, {out / 'report.json'}, {out / 'report.png'}")
-    return 0
+    return failed

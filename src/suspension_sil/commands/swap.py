@@ -4,7 +4,9 @@ The set must be up as a hot standby (`run --standby NAME`). Its nodes are starte
 lifecycle first if they are not active (configure, activate); the plant is then asked to select
 it (parameter `controller_set` of /plant, refused with its reason, e.g. while the set has not
 sent a command for every corner yet), and the swap event it publishes on /controller_swap is
-printed. `--retire` deactivates the previous set's nodes afterwards.
+printed. `--retire` deactivates the previous set's nodes afterwards: the set that event names as
+`from`, the one the plant applied before (a scheduled swap may have changed it since the run
+started).
 """
 
 import json
@@ -77,12 +79,19 @@ class SwapClient:
         if not self.call(ChangeState, f"{node}/change_state", request, timeout).success:
             raise RuntimeError(f"{node}: lifecycle transition {transition_id} refused")
 
-    def follow_swaps(self):
+    def follow_swaps(self, timeout):
+        """Subscribe to /controller_swap and wait until the plant's publisher is matched (the topic
+        is volatile: an event sent before that would be lost)."""
         from diagnostic_msgs.msg import DiagnosticArray
 
         from .. import topics as T
-        self.node.create_subscription(DiagnosticArray, T.CONTROLLER_SWAP, lambda m: self.events.extend(
+        sub = self.node.create_subscription(DiagnosticArray, T.CONTROLLER_SWAP, lambda m: self.events.extend(
             T.diagnostic_status(st)[2] for st in m.status), T.status_qos())
+        end = time.monotonic() + timeout
+        while sub.get_publisher_count() < 1:
+            if time.monotonic() > end:
+                raise TimeoutError(f"the plant's {T.CONTROLLER_SWAP} publisher not found within {timeout:g} s")
+            self.executor.spin_once(timeout_sec=0.02)
 
     def close(self):
         import rclpy
@@ -111,7 +120,6 @@ def swap(client, target, retire, timeout):
     sets = {(prefix.strip("/") or root): prefix for prefix, _ in T.controller_sets(graph)}
     if target not in sets:
         raise RuntimeError(f"no controller set {target!r} in the graph; sets: {', '.join(sets)}")
-    previous = client.parameter("/plant", "controller_set", left()) or root
     for node in set_nodes(graph, sets[target]):  # lifecycle: load and start the set if it is not running
         state = client.lifecycle(node, left())
         if state == "unconfigured":
@@ -119,22 +127,26 @@ def swap(client, target, retire, timeout):
             state = "inactive"
         if state == "inactive":
             client.transition(node, Transition.TRANSITION_ACTIVATE, left())
-    client.follow_swaps()
-    while True:  # a set just activated is refused until it has sent a command for every corner
+    client.follow_swaps(left())
+    # refused for now: a set just activated, until it has sent a command for every corner; any set
+    # while another swap waits for its tick
+    passing = ("has not sent", " lags ", " is pending ")
+    while True:
         result = client.set_parameter("/plant", "controller_set", target, left())
         if result.successful:
             break
-        if not ("has not sent" in result.reason or " lags " in result.reason) or time.monotonic() > end:
+        if not any(word in result.reason for word in passing) or time.monotonic() > end:
             raise RuntimeError(f"/plant refused the swap: {result.reason}")
         client.executor.spin_once(timeout_sec=0.05)
-    while not client.events:
+    while not (mine := [e for e in client.events if e["to"] == target]):
         if time.monotonic() > end:
             raise TimeoutError("the plant accepted the swap but published no swap event (has the run ended?)")
         client.executor.spin_once(timeout_sec=0.02)
-    if retire and previous != target:
-        for node in reversed(set_nodes(graph, sets[previous])):  # struts first: none waits for a silent body
+    event = mine[0]
+    if retire:
+        for node in reversed(set_nodes(graph, sets[event["from"]])):  # struts first: none waits for a silent body
             client.transition(node, Transition.TRANSITION_DEACTIVATE, left())
-    return client.events[-1]
+    return event
 
 
 def main(args):
