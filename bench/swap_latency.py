@@ -49,9 +49,8 @@ def main(argv=None):
         composed = not args.multi_process
         launched = launch(plan, tmp, 1 + os.getpid() % 90, composed=composed, timeout=120 + 20 * args.duration)
         report = build_report(out / "run.mcap", config, "sliding", "realtime", launched["nodes"], args.duration)
-        refused = [line for line in (out / "logs" / ("composed.log" if composed else "plant.log")).read_text().splitlines() if "refused" in line]
-    for line in refused:
-        print(line)
+    for r in report["swap_refusals"]:
+        print(f"swap to {r['to']} at t = {r['t']:g} s refused: {r['reason']}")
     gaps = [1e3 * g for g in report["swap_gaps_s"]]
     t = report["timing"]
     print(f"{'composed' if composed else 'multi-process'}: {len(gaps)} swaps at {args.rate:g} Hz (period {1e3 / args.rate:g} ms); deadline misses "
