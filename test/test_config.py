@@ -272,3 +272,26 @@ def test_missing_files(tmp_path):
 
 def test_set_needs_key_and_value():
     refused(sets=["vehicle.body_mass"], match=["--set vehicle.body_mass", "key=value"])
+
+
+@pytest.mark.parametrize("command", ["simulate", "run"])
+def test_a_setting_the_law_refuses_is_a_config_error_before_anything_runs(command, tmp_path, capsys):
+    # the schema's range lets T_L = 0.5 ms through; the law refuses it (below the 1 ms period)
+    from suspension_sil.cli import main as cli
+    code = cli([command, "--set", "strut_controller.time_constant=0.0005", "--duration", "0.01",
+                "--out", str(tmp_path / "out")])
+    err = capsys.readouterr().err
+    assert code == 2, err
+    assert "configuration error: strut_controller.time_constant: refused by controller 'sliding'" in err
+    assert "control period" in err and "Traceback" not in err
+    assert not (tmp_path / "out" / "run.mcap").exists()  # no graph was launched
+
+
+def test_law_refusals_name_every_key_they_involve():
+    from suspension_sil.simulate import check_controllers
+    config = load_config("paper", sets=["strut_controller.adaptive.nominal_gain=6"])
+    check_controllers(config, ["sliding", "not-a-controller"])  # sliding ignores the adaptive keys
+    with pytest.raises(ConfigError) as info:
+        check_controllers(config, ["sliding", "adaptive"])
+    assert str(info.value).startswith("strut_controller.adaptive.nominal_gain, strut_controller.adaptive.gain_min, "
+                                      "strut_controller.adaptive.gain_max: refused by controller 'adaptive'")

@@ -462,6 +462,17 @@ def test_bad_parameters_are_refused_with_their_reason(strut_killed):
     assert result.successful, result.reason
 
 
+def test_a_setting_the_law_refuses_at_start_stops_the_node_with_its_reason():
+    # in range for the schema, refused by the law: configure fails, and the node must not go on
+    # to activate (rcl: "transition is not registered") but exit naming itself and the reason
+    proc = subprocess.run([sys.executable, "-m", "suspension_controller.strut_node", "--ros-args",
+                           "-r", "__ns:=/fr", "-p", "time_constant:=0.0005"],
+                          env=graph_env(_domain(15)), capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 1, proc.stderr
+    assert "/fr/strut_controller: configure refused: time_constant" in proc.stderr
+    assert "control period" in proc.stderr and "Traceback" not in proc.stderr + proc.stdout
+
+
 def test_accepted_parameter_takes_effect(strut_killed):
     (result,) = strut_killed["answers"]["live_rate_hz=20"]
     assert result.successful, result.reason

@@ -165,7 +165,10 @@ class ControllerPlumbing:
         self.faults_in = [received(specs, t, self.n) if t else None for t in topics]
         self._gate = self.create_timer(0.01, self.check_ready, clock=self.steady)
         if self.param("autostart"):
-            self.trigger_configure()
+            from rclpy.lifecycle import TransitionCallbackReturn
+            if self.trigger_configure() != TransitionCallbackReturn.SUCCESS:
+                # activating an unconfigured node would raise rcl's "transition is not registered"
+                raise SystemExit(f"{self.get_fully_qualified_name()}: configure refused: {self.refused}")
             self.trigger_activate()
 
     def received_values(self, slot, k, values):
@@ -179,6 +182,7 @@ class ControllerPlumbing:
         try:
             self.spec, self.law = build_law(self, self.SECTION, self.make)
         except (ValueError, KeyError) as exc:
+            self.refused = str(exc)
             self.get_logger().error(f"configure refused: {exc}")
             return TransitionCallbackReturn.FAILURE
         return TransitionCallbackReturn.SUCCESS

@@ -7,6 +7,7 @@ requested forces), and the plant holds their valve commands over [t_k, t_k+1] wh
 moves to its sample k+1.
 """
 
+import re
 from dataclasses import dataclass
 
 import numpy as np
@@ -19,6 +20,8 @@ from suspension_controller.signals import BodyMeasurement, StrutMeasurement
 from suspension_plant import equilibrium, model as m, parameters as P
 from suspension_plant.geometry import cylinder_kinematics, design_length, mount_height
 from suspension_plant.plant import Plant, PlantFault
+
+from .config import ConfigError
 
 #: output columns a run keeps per tick: (name, first column, width)
 RECORDED = (
@@ -41,16 +44,30 @@ class ControllerSet:
     @classmethod
     def build(cls, config, name):
         """Body and strut law of controller `name`, each with its own model of the vehicle
-        (`model.*` overrides in its section) and settings from the config."""
+        (`model.*` overrides in its section) and settings from the config. A setting a law
+        refuses (a cross-check the schema's ranges cannot make, e.g. T_L below the control period)
+        raises ConfigError naming the section's keys the law's reason mentions."""
         spec = registry.get(name)
         period = 1.0 / config.shared["control_rate_hz"]
-        body_section = config.nodes.get(BODY_SECTION, {})
-        strut_section = config.nodes.get(STRUT_SECTION, {})
-        body = spec.make_body_law(controller_model(config.shared, body_section),
-                                  own_settings(body_section), period)
-        strut = spec.make_strut_law(controller_model(config.shared, strut_section),
-                                    own_settings(strut_section), period)
-        return cls(name, body, strut)
+        laws = []
+        for section, make in ((BODY_SECTION, spec.make_body_law), (STRUT_SECTION, spec.make_strut_law)):
+            given = config.nodes.get(section, {})
+            try:
+                laws.append(make(controller_model(config.shared, given), own_settings(given), period))
+            except (ValueError, KeyError) as exc:
+                keys = [f"{section}.{s.key}" for s in spec.settings_table(section)
+                        if re.search(rf"(?<![\w.]){re.escape(s.key)}(?![\w])", str(exc))]
+                raise ConfigError(f"{', '.join(keys) or section}: refused by controller {name!r}: {exc}") from None
+        return cls(name, *laws)
+
+
+def check_controllers(config, names):
+    """ConfigError (naming the key) if a law of a controller in `names` refuses the configuration's
+    settings; unknown names are left to the caller. Commands call it before anything runs, since
+    the equilibrium and the graph's nodes would otherwise meet the refusal as a traceback."""
+    for name in dict.fromkeys(names):
+        if name in registry.names():
+            ControllerSet.build(config, name)
 
     def step(self, y):
         """Valve commands (B, 4) [m^3/s] for the plant outputs y (B, N_OUT) of this tick."""

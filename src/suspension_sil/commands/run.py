@@ -57,9 +57,10 @@ def main(args):
     warnings.filterwarnings("ignore", category=DeprecationWarning)
     from ..launch import LaunchError, default_domain_id, graph_plan, launch
     from ..report import ReportError, build_report, write_report
-    from .simulate import summary
+    from .simulate import check_controllers, summary
 
     config = scenario_config(args)
+    check_controllers(config, [args.controller, *args.standby, *(name for _, name in args.swap_at)])
     out = out_dir(args.out or Path("runs") / datetime.datetime.now().strftime("%Y%m%d-%H%M%S"))
     (out / "params.yaml").write_text(config.to_ros_yaml())
     command_line = "suspension-sil " + shlex.join(sys.argv[1:])

@@ -7,7 +7,7 @@ from ..plots import run_figure
 from ..scenario import add_scenario_arguments, scenario_config, scenario_road
 from suspension_plant.plant import PlantFault
 
-from ..simulate import evaluate, run
+from ..simulate import check_controllers, evaluate, run
 
 
 def add_parser(sub):
@@ -21,6 +21,7 @@ def add_parser(sub):
 
 def main(args):
     config = scenario_config(args)
+    check_controllers(config, [args.controller])
     road = scenario_road(config, args.duration, args.road_from)[None]
     out = out_dir(args.out)
     title = (f"{args.controller} vs passive: {args.preset} preset, {args.road} road, P = {args.power:g}, "
