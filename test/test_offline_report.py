@@ -7,7 +7,8 @@ import json
 import pytest
 
 from suspension_sil.cli import main as cli
-from suspension_sil.commands.report import LAUNCHER_ONLY
+from suspension_sil.commands.report import LAUNCHER_ONLY, offline_report
+from test_regress import copy_bag
 
 pytest.importorskip("rclpy")
 
@@ -53,3 +54,18 @@ def test_a_bag_from_another_tool_says_what_it_lacks(tmp_path, capsys):
         bag.add_topic("/road", "sensor_msgs/msg/JointState")
     assert cli(["report", str(path)]) == 1
     assert "no suspension_sil metadata record" in capsys.readouterr().err
+
+
+def test_the_domain_comes_from_the_recorder_not_the_command_line(recorded, tmp_path):
+    # a run without --domain-id: its command line does not say the domain; the recorder does
+    meta = {"command_line": "suspension-sil run --composed --duration 1"}
+    bag = copy_bag(recorded["bag"], tmp_path / "no_domain_option.mcap", meta)
+    assert offline_report(bag)["domain_id"] == recorded["report"]["domain_id"]
+
+
+def test_a_tick_missing_in_the_bag_is_named_with_its_time(recorded, tmp_path, capsys):
+    from suspension_sil import topics as T
+    gap = lambda m: not (m.topic == "/body/accel" and T.raw_stamp_ns(m.data) == 37_000_000)  # noqa: E731
+    bag = copy_bag(recorded["bag"], tmp_path / "gap.mcap", keep=gap)
+    assert cli(["report", str(bag), "--out", str(tmp_path)]) == 1
+    assert "/body/accel: 1 tick(s) missing in the bag, first at tick 37 (t = 0.037 s)" in capsys.readouterr().err

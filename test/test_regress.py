@@ -13,6 +13,24 @@ from suspension_sil.cli import main as cli
 pytest.importorskip("rclpy")
 
 
+FAULTS = "/fr/strut_state.stroke:bias=1e-4;/body/accel.heave_acc:bias=0.05"
+
+
+def copy_bag(source, path, metadata=None, keep=lambda m: True):
+    """A copy of the bag `source` at `path`: every message `keep(m)` accepts (a RawBagMessage), our
+    metadata record updated with `metadata` {key: value or None to drop it}."""
+    from metrics.bag import read_metadata, read_raw
+    own = dict(read_metadata(source)["suspension_sil"])
+    for key, value in (metadata or {}).items():
+        own.pop(key) if value is None else own.__setitem__(key, value)
+    with BagWriter(path, own) as bag:
+        for m in read_raw(source):
+            bag.add_topic(m.topic, m.type_name)
+            if keep(m):
+                bag.write(m.topic, m.data, m.log_time_ns, m.publish_time_ns)
+    return path
+
+
 def _regress(capsys, *args):
     code = cli(["regress", *map(str, args), "--json"])
     return code, json.loads(capsys.readouterr().out)
@@ -71,3 +89,34 @@ def test_open_loop_is_deterministic_and_passive_commands_nothing(recorded):
     assert requests is None and np.all(flows == 0.0) and ticks.size == 1001
     a, b = open_loop(config, "sliding", inputs), open_loop(config, "sliding", inputs)
     assert np.array_equal(a[2], b[2]) and np.array_equal(a[2], inputs.valve[ticks])
+
+
+def test_injected_faults_are_applied_where_the_nodes_received_them(recorded):
+    # reference: the recorded measurements biased by hand, as the nodes received them, fed clean
+    import copy
+    from suspension_sil.bag_run import bag_config
+    from suspension_sil.fault_injection import parse_faults
+    from suspension_sil.regress import open_loop, recorded_inputs
+    config = bag_config(recorded["bag"])
+    inputs = recorded_inputs(recorded["bag"], config)
+    biased = copy.deepcopy(inputs)
+    biased.strut["stroke"][:, 0] += 1e-4
+    biased.body["heave_acc"] += 0.05
+    ticks, requests, flows = open_loop(config, "sliding", inputs, parse_faults(FAULTS))
+    _, expected_requests, expected = open_loop(config, "sliding", biased)
+    assert np.array_equal(flows, expected) and np.array_equal(requests, expected_requests)
+    assert not np.array_equal(flows, inputs.valve[ticks])  # the faults matter
+
+
+def test_regress_takes_the_faults_the_bag_says_were_injected(recorded, tmp_path, capsys):
+    from suspension_sil.bag_run import run_metadata
+    # the recorder's metadata names them; a bag recorded before it did: the recorded command line's --fault
+    meta = {"faults": FAULTS}
+    assert _regress(capsys, copy_bag(recorded["bag"], tmp_path / "meta.mcap", meta))[1]["faults"] == FAULTS
+    line = "suspension-sil run --duration 1 " + " ".join(f"--fault {f}" for f in FAULTS.split(";"))
+    older = copy_bag(recorded["bag"], tmp_path / "older.mcap", {"faults": None, "command_line": line})
+    code, result = _regress(capsys, older)
+    # this run was clean: its commands came from unbiased measurements, so the biased ones differ
+    assert code == 1 and result["faults"] == FAULTS
+    assert result["corners"]["fr"]["max_valve_diff_m3_s"] > 1e-9
+    assert run_metadata(recorded["bag"])["faults"] == ""  # the recorder says so for a clean run too

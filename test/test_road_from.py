@@ -59,6 +59,20 @@ def test_clear_errors(recorded, tmp_path, capsys):
         recorded_road(recorded["bag"], 500, 0.1)
 
 
+def test_a_road_recorded_at_half_the_rate_names_both_rates(recorded, tmp_path):
+    # a 500 Hz bag's stamps lie on the 1 kHz grid: only every second tick is there
+    from metrics.bag import read_raw
+    path = tmp_path / "half_rate.mcap"
+    with BagWriter(path) as bag:
+        bag.add_topic("/road", "sensor_msgs/msg/JointState")
+        for i, m in enumerate(read_raw(recorded["bag"], ["/road"])):
+            if i % 2 == 0:
+                bag.write("/road", m.data, m.log_time_ns)
+    with pytest.raises(BagError, match=r"one sample every 2 ticks of control_rate_hz = 1000: the bag was recorded at "
+                                       r"another rate \(500 Hz\)"):
+        recorded_road(path, 1000, 0.1)
+
+
 def test_a_gap_in_the_recorded_road_names_the_tick(recorded, tmp_path):
     from metrics.bag import read_raw
     path = tmp_path / "gap.mcap"
@@ -80,6 +94,7 @@ def graph_on_recorded_road(recorded, tmp_path_factory):
                            "--out", str(out), "--domain-id", str(domain(40)), "--json"],
                           env=env, capture_output=True, text=True, timeout=120)
     assert proc.returncode == 0, proc.stderr
+    assert not (out / "composed.json").exists()  # the composed process's plan is not an output
     return out
 
 

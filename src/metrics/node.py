@@ -2,7 +2,8 @@
 
 Recording: every topic of the graph is subscribed with raw=True and written as received (CDR
 bytes, the time the recorder took it as log and publish time) into `out` (run.mcap) with
-`BagWriter`; metadata: the full parameter set, seed, command line, project version. The open
+`BagWriter`; metadata: the full parameter set, seed, command line, project version, the injected
+faults and the ROS domain. The open
 chunk is flushed on a steady-clock timer (`flush_period`, <= 0.5 s), and the bag is closed in
 `finally`, so SIGINT and SIGTERM leave a complete file.
 
@@ -54,6 +55,8 @@ def _node_class():
             LocalParam("controller", "sliding", "controller under test (metadata)"),
             LocalParam("command_line", "", "command line of the run (metadata)"),
             LocalParam("mode", "lockstep", "timing mode (metadata)", choices=("lockstep", "realtime")),
+            LocalParam("faults", "", "the run's injected faults, ';'-separated specs (metadata: regress applies "
+                       "them again)"),
             LocalParam("live_rate_hz", 2.0, "rate of /metrics/comfort [Hz]", low=0.1, high=50.0, read_only=False),
             LocalParam("flush_period", 0.2, "bag flush period on the steady clock [s]", low=0.01, high=0.5),
             LocalParam("ack_every", 5, "ticks between two recorder acknowledgements [-]", low=1, high=100),
@@ -77,6 +80,7 @@ def _node_class():
                 "command_line": self.param("command_line"), "version": project_version(),
                 "controller": self.param("controller"), "mode": self.param("mode"),
                 "duration_s": repr(self.param("duration")), "nodes": json.dumps(graph),
+                "faults": self.param("faults"), "domain_id": str(self.context.get_domain_id()),
             }
             self.bag = BagWriter(self.param("out"), metadata)
             self._ser = serialize_message

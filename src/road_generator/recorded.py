@@ -41,6 +41,13 @@ def recorded_road(path, control_rate_hz, duration, topic=ROAD_TOPIC):
             raise BagError(f"{path}: {topic} sample of tick {k} names {names} with {len(m.message.position)} "
                              f"positions; a road sample needs one position for each of {', '.join(CORNERS)}")
         road[k] = [m.message.position[names.index(c)] for c in CORNERS]
+    present = np.flatnonzero(~np.isnan(road[:, 0]))
+    step = present[1] - present[0] if present.size > 1 else 1
+    if step > 1 and present[0] == 0 and np.all(np.diff(present) == step):
+        # every step-th tick: the stamps are on this grid by chance, a coarser rate's
+        raise BagError(f"{path}: {topic} holds one sample every {step} ticks of control_rate_hz = {rate:g}: the bag was "
+                         f"recorded at another rate ({rate / step:g} Hz); run at that rate "
+                         f"(--set control_rate_hz={rate / step:g})")
     if last < n:
         raise BagError(f"{path}: the recorded road ends at t = {max(last, 0) / rate:g} s (tick {last}); the run "
                          f"needs {duration:g} s: shorten --duration")

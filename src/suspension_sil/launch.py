@@ -148,10 +148,11 @@ def launch(plan, out_dir, domain_id, composed=False, timeout=None, echo=None):
     old = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
     t0 = time.monotonic()
     dead = {}
+    plan_path = os.path.join(out_dir, "composed.json")  # the composed process's plan, gone with it
     try:
         try:
             if composed:
-                path = os.path.join(out_dir, "composed.json")
+                path = plan_path
                 with open(path, "w") as f:
                     json.dump([asdict(s) for s in plan], f, indent=1)
                 groups = [("composed", [sys.executable, "-m", "suspension_sil.launch", path])]
@@ -190,6 +191,8 @@ def launch(plan, out_dir, domain_id, composed=False, timeout=None, echo=None):
         finally:
             for s, h in old.items():
                 signal.signal(s, h)
+            if composed and os.path.exists(plan_path):
+                os.remove(plan_path)
 
 
 def stop_all(procs, grace=5.0):

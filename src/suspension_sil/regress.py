@@ -8,6 +8,10 @@ controller with the same settings must give the recorded /<c>/valve_command back
 controller, or a changed setting, shows where and by how much it would have acted otherwise.
 `open_loop` and `compare` are plain numpy; `recorded_inputs` reads the bag (rclpy's
 deserialiser only, no node).
+
+A run with injected faults (`--fault`) recorded clean measurements, but its controllers received
+corrupted ones: `open_loop` applies the same deterministic faults (`fault_injection`) where the
+controller nodes applied them, so the run's own controller still gives its commands back exactly.
 """
 
 from dataclasses import dataclass
@@ -19,6 +23,7 @@ from suspension_controller.signals import BodyMeasurement, StrutMeasurement
 from suspension_plant.corners import CORNERS
 
 from . import topics as T
+from .fault_injection import received
 from .simulate import ControllerSet
 
 BODY_FIELDS = ("heave", "roll", "pitch", "heave_rate", "roll_rate", "pitch_rate", "heave_acc", "roll_acc",
@@ -90,20 +95,56 @@ def recorded_inputs(path, config):
     return RecordedInputs(1.0 / rate, body, strut, valve, requested)
 
 
-def open_loop(config, controller, inputs):
+class ReceivedFaults:
+    """The faults (FaultSpecs) the controller nodes of the set under test applied to what they
+    received, ticks 0..n: /body/odom and /body/accel at the body law, /<c>/strut_state and
+    /<c>/requested_force at corner c's strut law. Each `*_values` call takes tick k's clean values
+    and returns what the node's law used at tick k (ticks in increasing order, as a node has them)."""
+
+    def __init__(self, specs, n):
+        at = lambda topic: received(specs, topic, n)  # noqa: E731
+        self.odom, self.accel = at("/body/odom"), at("/body/accel")
+        self.strut = [at(T.corner_topic(c, T.STRUT_STATE)) for c in CORNERS]
+        self.request = [at(T.corner_topic(c, T.REQUESTED_FORCE)) for c in CORNERS]
+
+    @staticmethod
+    def _apply(faults, k, values):
+        return values if faults is None else faults.receive(k, values)
+
+    def body_values(self, k, values):
+        """(9,) in BODY_FIELDS order."""
+        return np.concatenate((self._apply(self.odom, k, values[:6]), self._apply(self.accel, k, values[6:])))
+
+    def strut_values(self, k, values):
+        """(4, 5): per corner, STRUT_FIELDS."""
+        return np.array([self._apply(f, k, v) for f, v in zip(self.strut, values)])
+
+    def request_values(self, k, values):
+        """(4, 2): per corner, (F_r, F_r')."""
+        return np.array([self._apply(f, k, v) for f, v in zip(self.request, values)])
+
+
+def open_loop(config, controller, inputs, faults=()):
     """Commands of `controller` (its settings from `config`) on the recorded inputs, fed tick by
-    tick over the complete ticks in order: (ticks (m,), requested (m, 4, 2) [N, N/s] or None for a
-    controller without body law, valve flow (m, 4) [m^3/s])."""
+    tick over the complete ticks in order, through the recorded run's injected `faults`
+    (FaultSpecs; see ReceivedFaults): (ticks (m,), requested (m, 4, 2) [N, N/s] as the body law
+    sent them, or None for a controller without body law, valve flow (m, 4) [m^3/s])."""
     laws = ControllerSet.build(config, controller)
     ticks = inputs.complete_ticks
+    seen = ReceivedFaults(faults, inputs.valve.shape[0] - 1)
     flows = np.empty((ticks.size, 4))
     requests = None if laws.body is None else np.empty((ticks.size, 4, 2))
     for j, k in enumerate(ticks):
-        body = BodyMeasurement(*(inputs.body[f][k:k + 1] for f in BODY_FIELDS))
-        strut = StrutMeasurement(*(inputs.strut[f][k:k + 1] for f in STRUT_FIELDS))
-        request = (None, None) if laws.body is None else laws.body.step(body)
-        if requests is not None:
-            requests[j, :, 0], requests[j, :, 1] = request[0][0], request[1][0]
+        body = seen.body_values(k, np.array([inputs.body[f][k] for f in BODY_FIELDS]))
+        strut = seen.strut_values(k, np.array([[inputs.strut[f][k, i] for f in STRUT_FIELDS] for i in range(4)]))
+        body = BodyMeasurement(*(body[i:i + 1] for i in range(len(BODY_FIELDS))))
+        strut = StrutMeasurement(*(strut[None, :, i] for i in range(len(STRUT_FIELDS))))
+        request = (None, None)
+        if laws.body is not None:
+            force, rate = laws.body.step(body)
+            requests[j, :, 0], requests[j, :, 1] = force[0], rate[0]
+            used = seen.request_values(k, requests[j])
+            request = (used[None, :, 0], used[None, :, 1])
         flows[j] = laws.strut.step(strut, *request)[0]
     return ticks, requests, flows
 

@@ -64,10 +64,11 @@ def read_swaps(bag):
     return sorted(events, key=lambda e: e["tick"])
 
 
-def _finite(tr, name, topic):
+def _finite(tr, name, topic, dt):
     bad = np.flatnonzero(~np.all(np.isfinite(tr[name][1:].reshape(tr[name].shape[0] - 1, -1)), axis=1))
     if bad.size:
-        raise ReportError(f"{topic}: {bad.size} tick(s) missing in the bag, first t = {(bad[0] + 1):d} ticks")
+        k = bad[0] + 1
+        raise ReportError(f"{topic}: {bad.size} tick(s) missing in the bag, first at tick {k:d} (t = {k * dt:.6g} s)")
     return tr[name][1:]
 
 
@@ -82,11 +83,11 @@ def build_report(bag, config, controller, mode, nodes, duration):
     if not plant.get("finished"):
         raise ReportError("the bag holds no final status of /plant: the run did not complete")
     p = P.pack(config.shared)
-    active = Trace(dt, _finite(tr, "heave_acc", "/body/accel"), tr["roll_acc"][1:], tr["pitch_acc"][1:],
-                   _finite(tr, "stroke", "/<c>/strut_state"), _finite(tr, "tyre_force", "/plant/corners"),
+    active = Trace(dt, _finite(tr, "heave_acc", "/body/accel", dt), tr["roll_acc"][1:], tr["pitch_acc"][1:],
+                   _finite(tr, "stroke", "/<c>/strut_state", dt), _finite(tr, "tyre_force", "/plant/corners", dt),
                    tr["cylinder_pressure"][1:], tr["valve_flow"][1:], np.array(plant["liftoff_time_s"]),
                    np.array(plant["bump_stop_time_s"]), np.array(plant["valve_saturated_ticks"], dtype=np.int64))
-    pa = _finite(tr, "passive_acc", PASSIVE_ACCEL)
+    pa = _finite(tr, "passive_acc", PASSIVE_ACCEL, dt)
     zeros = np.zeros((n, 4))
     passive = Trace(dt, pa[:, 0], pa[:, 1], pa[:, 2], zeros, zeros, zeros, zeros)
     static_tyre = np.array(plant["static_force"]) + p[P.WHEEL_MASS] * p[P.GRAVITY]

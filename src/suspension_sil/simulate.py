@@ -60,6 +60,11 @@ class ControllerSet:
                 raise ConfigError(f"{', '.join(keys) or section}: refused by controller {name!r}: {exc}") from None
         return cls(name, *laws)
 
+    def step(self, y):
+        """Valve commands (B, 4) [m^3/s] for the plant outputs y (B, N_OUT) of this tick."""
+        request = (None, None) if self.body is None else self.body.step(BodyMeasurement.from_outputs(y))
+        return self.strut.step(StrutMeasurement.from_outputs(y), *request)
+
 
 def check_controllers(config, names):
     """ConfigError (naming the key) if a law of a controller in `names` refuses the configuration's
@@ -68,11 +73,6 @@ def check_controllers(config, names):
     for name in dict.fromkeys(names):
         if name in registry.names():
             ControllerSet.build(config, name)
-
-    def step(self, y):
-        """Valve commands (B, 4) [m^3/s] for the plant outputs y (B, N_OUT) of this tick."""
-        request = (None, None) if self.body is None else self.body.step(BodyMeasurement.from_outputs(y))
-        return self.strut.step(StrutMeasurement.from_outputs(y), *request)
 
 
 def closed_loop_equilibrium(config, controller, road=None):

@@ -27,15 +27,27 @@ def add_parser(sub):
     p.set_defaults(func=main)
 
 
+def recorded_faults(meta):
+    """The fault specs the recorded run injected (';'-separated): the recorder's metadata, or for
+    a bag recorded before it held them, the --fault options of the recorded command line."""
+    from .report import recorded_run_options
+    if "faults" in meta:
+        return meta["faults"]
+    return ";".join(getattr(recorded_run_options(meta.get("command_line")), "fault", None) or [])
+
+
 def main(args):
     from ..bag_run import bag_config, run_metadata
+    from ..fault_injection import parse_faults
     from ..regress import compare, open_loop, recorded_inputs
     config = bag_config(args.file, args.params_file, args.sets)
-    recorded_by = run_metadata(args.file).get("controller")
+    meta = run_metadata(args.file)
+    recorded_by = meta.get("controller")
     controller = args.controller or recorded_by
+    faults = recorded_faults(meta)
     inputs = recorded_inputs(args.file, config)
-    result = compare(inputs, *open_loop(config, controller, inputs), args.tolerance)
-    result.update(controller=controller, recorded_controller=recorded_by, bag=str(args.file))
+    result = compare(inputs, *open_loop(config, controller, inputs, parse_faults(faults)), args.tolerance)
+    result.update(controller=controller, recorded_controller=recorded_by, faults=faults, bag=str(args.file))
     if args.out:
         (out_dir(args.out) / "regress.json").write_text(json.dumps(result, indent=2) + "\n")
     print_result(args, result, summary)
@@ -45,7 +57,8 @@ def main(args):
 def summary(result):
     lines = [f"{result['controller']} open-loop on {result['ticks']} recorded ticks of {result['bag']} "
              f"(recorded with {result['recorded_controller']}): "
-             + ("PASS" if result["passed"] else "FAIL") + f" at tolerance {result['tolerance_m3_s']:g} m^3/s"]
+             + ("PASS" if result["passed"] else "FAIL") + f" at tolerance {result['tolerance_m3_s']:g} m^3/s"
+             + (f"; the run's injected faults applied again: {result['faults']}" if result["faults"] else "")]
     for corner, e in result["corners"].items():
         diff = "-" if e["max_valve_diff_m3_s"] is None else f"{e['max_valve_diff_m3_s']:.3e} m^3/s at {e['at_s']:.3f} s"
         force = e.get("max_requested_force_diff_N")

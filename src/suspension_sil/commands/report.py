@@ -47,9 +47,11 @@ def offline_report(path):
     report = build_report(path, config, controller, mode, json.loads(meta["nodes"]), duration)
     road = config.nodes["road_generator"]
     options = recorded_run_options(meta.get("command_line"))
+    # the recorder writes the domain it ran in (older bags: the command line, null without --domain-id)
+    domain = int(meta["domain_id"]) if "domain_id" in meta else getattr(options, "domain_id", None)
     report.update(preset=getattr(options, "preset", None), road=road["kind"], power=road["power"],
-                  seed=road["seed"], composed=getattr(options, "composed", None),
-                  domain_id=getattr(options, "domain_id", None), **{k: None for k in LAUNCHER_ONLY})
+                  seed=road["seed"], composed=getattr(options, "composed", None), domain_id=domain,
+                  **{k: None for k in LAUNCHER_ONLY})
     return report
 
 
