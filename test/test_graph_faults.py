@@ -498,8 +498,15 @@ def watchdog(tmp_path_factory):
     out = tmp_path_factory.mktemp("watchdog")
     config = _config(["road_generator.power=1", "valve.dead_zone_left=0", "valve.dead_zone_right=0"])
     (out / "params.yaml").write_text(config.to_ros_yaml())
+    # the struts give the killed body up after 1 s of silence, inside the plant's wait for their
+    # commands (their first static force costs a closed-loop equilibrium, about a second on a loaded
+    # machine), and a body that answers is waited for: a loaded machine stalling a process for a
+    # fraction of a second changes nothing. The recorder waits 1.5 s for the dead body's final
+    # status, which never comes
+    struts = [(f"/{c}/strut_controller", ["-p", "request_timeout:=1.0"]) for c in T.CORNERS]
     plan = graph_plan("sliding", DURATION, out / "params.yaml", out / "run.mcap", faults=[IMPLAUSIBLE, DROPS],
-                      extra=[("/metrics", ["-p", "finish_timeout:=0.5"])])
+                      extra=[("/metrics", ["-p", "finish_timeout:=1.5"]), ("/plant", ["-p", "command_timeout:=3.0"]),
+                             *struts])
     domain = _domain(14)
     body = next(spec for spec in plan if spec.fqn == "/body_controller")
     args = [a.replace("controller:=sliding", "controller:=skyhook").replace("__node:=body_controller",
@@ -513,11 +520,14 @@ def watchdog(tmp_path_factory):
             from lifecycle_msgs.msg import Transition
 
             from suspension_sil.commands.swap import SwapClient
-            sim = probe.wait_sim(KILL_AT)
-            watch.kill("suspension_controller.body_node", "/", "body_controller")
-            probe.wait_sim(REPLACE_AT)
+            # discovered before the run needs it: bringing the spare up then takes milliseconds, not
+            # the seconds a new participant's discovery may take while the graph runs to its end
             client = SwapClient(domain)
             try:
+                assert client.lifecycle("/body_skyhook", 30.0) == "unconfigured"
+                sim = probe.wait_sim(KILL_AT)
+                watch.kill("suspension_controller.body_node", "/", "body_controller")
+                probe.wait_sim(REPLACE_AT)
                 for t in (Transition.TRANSITION_CONFIGURE, Transition.TRANSITION_ACTIVATE):
                     client.transition("/body_skyhook", t, 20.0)
             finally:
@@ -572,9 +582,11 @@ def test_without_the_body_controller_the_struts_hold_the_static_force(watchdog):
     _no_tracebacks(watchdog["out"])
     said = [(level, msg) for level, msg, v in watchdog["statuses"]["/fr/strut_controller"] if v.get("body_lost")]
     assert said and all(level == 1 and "static force" in msg for level, msg in said)
-    for c in ("fr", "fl"):
+    n = int(round(DURATION / DT))
+    for c in T.CORNERS:
         level, message, values = watchdog["statuses"][f"/{c}/strut_controller"][-1]
         assert values["finished"] and not values["body_lost"], values   # back under a body law at the end
+        assert values["request_tick"] == n, values   # lockstep: the last tick waited for its request
         assert 50 < values["static_force_ticks"] < (1.0 - KILL_AT) / DT, values
     # the car rides on the struts, not on the bump stops
     assert max(watchdog["report"]["metrics"]["stroke_usage_max"]) < 1.0
@@ -582,12 +594,17 @@ def test_without_the_body_controller_the_struts_hold_the_static_force(watchdog):
 
 def test_another_laws_process_takes_over_while_the_graph_runs(watchdog):
     n = int(round(DURATION / DT))
-    ticks = sorted(set(watchdog["requests"]))
-    # (tick 0 left out: once in several full-suite runs the recorder missed the first request of the
-    # body while the spare node was discovering; the takeover is what is tested here)
-    gap = [k for k in range(1, n + 1) if k not in set(ticks)]
-    assert gap and KILL_AT <= gap[0] * DT < watchdog["kill_sim"] + 0.1   # the old body stopped at the kill
-    assert REPLACE_AT / DT <= gap[-1] < n and ticks[-1] == n                   # the skyhook body answered to the end
+    ticks = set(watchdog["requests"])
+    # the outage: the ticks without a recorded request from the kill on (tick 0 left out: once in
+    # several full-suite runs the recorder missed the first request of the body while the spare
+    # node was discovering; the takeover is what is tested here)
+    start = next(k for k in range(1, n + 1) if k not in ticks)
+    end = next((k for k in range(start, n + 1) if k in ticks), None)      # the skyhook body's first request
+    assert KILL_AT <= start * DT < watchdog["kill_sim"] + 0.1              # the old body stopped at the kill
+    assert end is not None and REPLACE_AT <= end * DT
+    # to the end: what lockstep guarantees is that every strut waited for the last tick's request
+    # (the spare is outside the graph, so the recorder does not wait for its last messages)
+    assert all(watchdog["statuses"][f"/{c}/strut_controller"][-1][2]["request_tick"] == n for c in T.CORNERS)
 
 
 # ---------------------------------------------------------------- the plant dies

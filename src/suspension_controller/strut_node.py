@@ -3,11 +3,14 @@
 when the controller has a body law) of tick k -> one `strut_law.step` of a law built for this
 corner only -> <set>/<c>/valve_command stamped t_k.
 
-Without its body controller (no requested force within `request_timeout` of the strut state)
-the strut tracks the static force the body law requests at rest, not zero, until requested
-forces come again. A managed (lifecycle) node, see `_node_settings.ControllerPlumbing`."""
+Without its body controller the strut tracks the static force the body law requests at rest, not
+zero, until requested forces come again. In lockstep a tick waits for its requested force; the
+body is given up only when it has been silent for `request_timeout` (no requested force of any
+tick), so a body that speaks, however slowly, is waited for, as the plant waits for its strut
+controllers. A managed (lifecycle) node, see `_node_settings.ControllerPlumbing`."""
 
 import sys
+import time
 
 import numpy as np
 
@@ -46,8 +49,9 @@ def _node_class():
                     LocalParam("corner", ns if ns in CORNERS else "fr", "the corner this node serves "
                                "(default: the last part of its namespace)", choices=CORNERS),
                     LocalParam("duration", 10.0, "simulated time of the run [s]", low=1e-6),
-                    LocalParam("request_timeout", 0.2, "wall time a strut state waits for its requested force "
-                               "before the static force is used [s]", low=1e-3, high=60.0, read_only=False),
+                    LocalParam("request_timeout", 0.2, "wall time the body controller may be silent (no requested "
+                               "force) while a strut state waits, before the static force is used [s]", low=1e-3,
+                               high=60.0, read_only=False),
                     LocalParam("graph", T.node_keys(), "fully qualified names of the graph's nodes")] \
                 + lifecycle_params() + setting_params(registry.get(name), STRUT_SECTION, config)
 
@@ -74,6 +78,8 @@ def _node_class():
                 self.create_subscription(JointState, request_topic, lambda m: self.on_input(1, m), qos)
             self.body_lost = False
             self.static_ticks = 0
+            self.request_tick = -1  # the latest tick computed with the body controller's request
+            self.request_heard = time.monotonic()  # its silence counts from the start like from a request
             self._static = None
             self.start_inputs((state_topic, request_topic), needed=self.has_request)
             if self.has_request:
@@ -97,11 +103,22 @@ def _node_class():
                 self.static_ticks += 1
                 return self._static
             self.body_back()
+            self.request_tick = k
             values = self.received_values(1, k, T.requested_values(request))
             return values[:1].reshape(1, 1), values[1:].reshape(1, 1)
 
+        def on_input(self, slot, msg):
+            if slot == 1:
+                self.request_heard = time.monotonic()
+            super().on_input(slot, msg)
+
         def late_second_input(self, k):
             self.body_back()
+
+        def body_silent(self):
+            """The oldest strut state has waited, and the body said nothing, for request_timeout."""
+            timeout = self.param("request_timeout")
+            return self.inputs.first_only_age() > timeout and time.monotonic() - self.request_heard > timeout
 
         def body_back(self):
             if self.body_lost:  # the body controller speaks again: wait for it from the next tick on
@@ -112,7 +129,7 @@ def _node_class():
         def process(self):
             if not (self.ready and self.computing):
                 return
-            without = self.body_lost or self.inputs.first_only_age() > self.param("request_timeout")
+            without = self.body_lost or self.body_silent()
             for k, state, request in self.inputs.complete(without_second=without):
                 strut = T.strut_measurement(self.received_values(0, k, T.strut_values(state)), self.index)
                 force, rate = self.requested(k, request)
@@ -124,7 +141,8 @@ def _node_class():
 
         def status(self):
             level, message, values = super().status()
-            values.update(static_force_ticks=self.static_ticks, body_lost=self.body_lost)
+            values.update(static_force_ticks=self.static_ticks, body_lost=self.body_lost,
+                          request_tick=self.request_tick)
             if self.body_lost and level == 0:
                 level, message = 1, "no requested force: holding the static force"
             return level, message, values
