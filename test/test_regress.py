@@ -23,9 +23,12 @@ def copy_bag(source, path, metadata=None, keep=lambda m: True):
     own = dict(read_metadata(source)["suspension_sil"])
     for key, value in (metadata or {}).items():
         own.pop(key) if value is None else own.__setitem__(key, value)
+    topics = set()
     with BagWriter(path, own) as bag:
         for m in read_raw(source):
-            bag.add_topic(m.topic, m.type_name)
+            if m.topic not in topics:
+                topics.add(m.topic)
+                bag.add_topic(m.topic, m.type_name)
             if keep(m):
                 bag.write(m.topic, m.data, m.log_time_ns, m.publish_time_ns)
     return path
