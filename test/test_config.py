@@ -274,12 +274,12 @@ def test_set_needs_key_and_value():
     refused(sets=["vehicle.body_mass"], match=["--set vehicle.body_mass", "key=value"])
 
 
-@pytest.mark.parametrize("command", ["simulate", "run"])
+@pytest.mark.parametrize("command", ["simulate", "run", "sweep"])
 def test_a_setting_the_law_refuses_is_a_config_error_before_anything_runs(command, tmp_path, capsys):
     # the schema's range lets T_L = 0.5 ms through; the law refuses it (below the 1 ms period)
     from suspension_sil.cli import main as cli
     code = cli([command, "--set", "strut_controller.time_constant=0.0005", "--duration", "0.01",
-                "--out", str(tmp_path / "out")])
+                "--out", str(tmp_path / "out")] + (["--values", "0.01"] if command == "sweep" else []))
     err = capsys.readouterr().err
     assert code == 2, err
     assert "configuration error: strut_controller.time_constant: refused by controller 'sliding'" in err

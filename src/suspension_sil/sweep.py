@@ -16,7 +16,7 @@ from suspension_plant.corners import CORNERS
 from .config import ConfigWarning, load_config
 from suspension_plant.plant import PlantFault
 
-from .simulate import NoEquilibrium, evaluate, run
+from .simulate import NoEquilibrium, check_controllers, evaluate, run
 
 
 @dataclass(frozen=True)
@@ -90,6 +90,7 @@ def sweep(axis, values, seeds, controllers, duration, preset="paper", params_fil
           fixed_power=1e-2, progress=None):
     """Run every controller over every value of `axis` and every seed of the paper road."""
     base = load_config(preset, params_files, sets)  # warns once; the variants below stay quiet
+    check_controllers(base, controllers)
     rows = []
     for value in values:
         extra = axis.sets(value, base)
