@@ -88,6 +88,16 @@ def _node_class():
         def publishers_matched(self):
             return self.matched([(self.pub, self.wanted)])
 
+        def on_configure(self, state):
+            from rclpy.lifecycle import TransitionCallbackReturn
+            result = super().on_configure(state)
+            if result == TransitionCallbackReturn.SUCCESS and self.has_request and self._static is None:
+                # the failsafe's force is ready before it is needed: found at the time of a body
+                # failure (a closed-loop equilibrium, up to a second under load) it came too late
+                # for the plant, which then gave the corner up as well
+                self._static = static_request(self.config, self.param("controller"), self.index)
+            return result
+
         def requested(self, k, request):
             """(F_r, F_r') (1, 1) of tick k: the body controller's, or the static one without it."""
             if not self.has_request:
@@ -98,8 +108,6 @@ def _node_class():
                     self.get_logger().warning(f"no requested force at t = {k * self.msgs.dt_ns * 1e-9:.4f} s: "
                                               "holding the static force")
                     self.publish_diagnostics()
-                if self._static is None:
-                    self._static = static_request(self.config, self.param("controller"), self.index)
                 self.static_ticks += 1
                 return self._static
             self.body_back()
