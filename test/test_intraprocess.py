@@ -40,7 +40,7 @@ def test_a_callback_runs_to_its_end_before_the_callbacks_its_messages_cause():
     pub_a.publish(_joint(1.0))
     pub_a.publish(_joint(2.0))
     assert events == []  # publishing only queues
-    bus.drain()
+    bus.drain(60.0)
     assert events == [("relay in", 1.0), ("relay out", 1.0), ("relay in", 2.0), ("relay out", 2.0),
                       ("sink", 10.0), ("sink", 20.0)]
 
@@ -54,7 +54,7 @@ def test_raw_subscribers_get_the_cdr_bytes_and_objects_go_to_the_others_unserial
     bus.subscribe("/a", JointState, got_obj.append, raw=False)
     msg = _joint(3.5)
     pub.publish(msg)
-    bus.drain()
+    bus.drain(60.0)
     assert got_obj == [msg] and got_obj[0] is msg
     assert deserialize_message(got_raw[0], JointState) == msg
     assert wire.sent == []  # nobody outside the process: nothing on DDS
@@ -69,7 +69,7 @@ def test_bytes_published_reach_object_subscribers_decoded_and_outside_subscriber
     bus.subscribe("/a", JointState, got.append, raw=False)
     data = serialize_message(_joint(-1.25))
     pub.publish(data)
-    bus.drain()
+    bus.drain(60.0)
     assert got == [_joint(-1.25)]
     assert wire.sent == [data]
 
@@ -80,7 +80,7 @@ def test_an_inactive_lifecycle_publisher_drops():
     got = []
     bus.subscribe("/a", JointState, got.append, raw=False)
     pub.publish(_joint(1.0))
-    bus.drain()
+    bus.drain(60.0)
     assert got == []
 
 
@@ -96,8 +96,8 @@ def test_a_failing_callback_propagates_and_leaves_nothing_queued():
     bus.subscribe("/a", JointState, got.append, raw=False)
     pub.publish(_joint(1.0))
     with pytest.raises(SystemExit, match="p_c"):
-        bus.drain()
-    bus.drain()
+        bus.drain(60.0)
+    bus.drain(60.0)
     assert got == []
 
 
@@ -107,8 +107,26 @@ def test_an_unsubscribed_callback_gets_nothing_more():
     got = []
     sub = bus.subscribe("/a", JointState, got.append, raw=False)
     pub.publish(_joint(1.0))
-    bus.drain()
+    bus.drain(60.0)
     sub.destroy()
     pub.publish(_joint(2.0))
-    bus.drain()
+    bus.drain(60.0)
     assert [m.velocity[0] for m in got] == [1.0]
+
+
+def test_a_drain_gives_the_executor_its_turn_when_its_budget_is_spent():
+    bus = IntraProcess({"/a"})
+    pub = IntraPublisher(bus, WirePublisher(), "/a", JointState)
+    got = []
+
+    def echo(msg):  # a chain that never ends by itself, as a lockstep graph
+        got.append(msg.velocity[0])
+        pub.publish(_joint(msg.velocity[0] + 1))
+
+    bus.subscribe("/a", JointState, echo, raw=False)
+    pub.publish(_joint(0.0))
+    bus.drain(0.02)
+    assert bus.pending() and len(got) > 1
+    n = len(got)
+    bus.drain(0.02)
+    assert got[n] == n  # it goes on where it stopped, in order

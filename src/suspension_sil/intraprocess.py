@@ -9,7 +9,8 @@ bytes (serialised once) to raw ones (the recorder). DDS carries it as well only 
 outside the process listens, so a foreign tool still sees the graph.
 
 Order and re-entrancy. Publishing only queues the deliveries; the process's spin loop runs the
-queue between two executor callbacks (`drain`). So a callback always runs to its end before any
+queue between two executor callbacks (`drain`, at most 10 ms at a time so timers, services and
+shutdown are served in between). So a callback always runs to its end before any
 callback its messages cause (the plant publishes a whole tick before a controller reacts), and
 everything runs in the order it was published: deterministic.
 
@@ -21,6 +22,7 @@ Limit: a subscription to a local topic is not a DDS subscription, so a publisher
 process on that topic is not heard (run such graphs multi-process).
 """
 
+import time
 from collections import deque
 
 
@@ -56,13 +58,22 @@ class IntraProcess:
         for sub in self._subscribers.get(topic, ()):
             self._queue.append((sub.callback, data if sub.raw else msg))
 
-    def drain(self):
-        """Run the queued deliveries, and those they cause, until none is left."""
+    def pending(self):
+        return bool(self._queue)
+
+    def drain(self, budget_s):
+        """Run the queued deliveries, and those they cause, until none is left or `budget_s` [s]
+        of wall time is spent: in lockstep one drain could run the whole graph for the whole run,
+        and the executor must get its turn in between (the recorder's flush timer, services such
+        as the swap's set_parameters, shutdown on SIGINT)."""
         queue = self._queue
+        deadline = time.monotonic() + budget_s
         try:
             while queue:
                 callback, arg = queue.popleft()
                 callback(arg)
+                if time.monotonic() > deadline:
+                    return
         except BaseException:
             queue.clear()  # the process is ending: drop what the failed callback left
             raise
@@ -119,10 +130,20 @@ def use(local_topics):
     return _BUS
 
 
+#: wall time one drain may take before the executor gets its turn [s]
+DRAIN_BUDGET_S = 0.01
+
+
+def pending():
+    """True while the process has queued in-process deliveries."""
+    return _BUS is not None and _BUS.pending()
+
+
 def drain():
-    """Run the process's queued in-process deliveries (none when it has no IntraProcess)."""
+    """Run the process's queued in-process deliveries for up to DRAIN_BUDGET_S (none when it has no
+    IntraProcess)."""
     if _BUS is not None:
-        _BUS.drain()
+        _BUS.drain(DRAIN_BUDGET_S)
 
 
 def bus_for(topic):

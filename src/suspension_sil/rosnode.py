@@ -385,7 +385,7 @@ def spin(nodes, until):
         executor.add_node(n)
     try:
         while rclpy.ok() and not until():
-            executor.spin_once(timeout_sec=0.05)
+            executor.spin_once(timeout_sec=0.0 if intraprocess.pending() else 0.05)
             intraprocess.drain()
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
