@@ -12,7 +12,6 @@ from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import WrenchStamped
 from mcap.reader import make_reader
-from mcap.writer import Writer
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import serialize_message
 from rosgraph_msgs.msg import Clock
@@ -26,7 +25,6 @@ from metrics.bag import (
     NotAnMcapError,
     TopicNotInBagError,
     TruncatedBagError,
-    UnknownMessageTypeError,
     bag_info,
     format_bag_info,
     read_messages,
@@ -240,20 +238,6 @@ def test_topic_not_in_bag_names_it_and_lists_the_others(bag):
     path, _, _ = bag
     with pytest.raises(TopicNotInBagError, match=r"/nope.*it has: /clock, /diagnostics, /imu"):
         read_messages(path, topics=["/imu", "/nope"])
-
-
-def test_unknown_message_type(tmp_path):
-    path = tmp_path / "foreign.mcap"
-    with open(path, "wb") as f:
-        writer = Writer(f)
-        writer.start(profile="ros2")
-        schema = writer.register_schema("acme_msgs/msg/Widget", "ros2msg", b"float64 x\n")
-        channel = writer.register_channel("/widget", "cdr", schema)
-        writer.add_message(channel, 1, b"\x00\x01\x00\x00" + bytes(8), 1)
-        writer.finish()
-    with pytest.raises(UnknownMessageTypeError, match=r"acme_msgs/msg/Widget.*/widget"):
-        read_messages(path)
-    assert len(list(read_raw(path))) == 1  # raw access needs no message class
 
 
 def test_add_topic_without_definition(tmp_path):

@@ -7,7 +7,7 @@ import yaml
 from mcap.writer import CompressionType, Writer
 
 from metrics.bag import (UnknownMessageTypeError, UnsupportedEncodingError, bag_info, message_definition,
-                         read_messages, read_metadata)
+                         read_messages, read_metadata, read_raw)
 from suspension_sil.replay import Selection, load_playlist
 
 pytest.importorskip("rclpy")
@@ -65,17 +65,30 @@ def test_a_foreign_bag_replays_on_log_time_with_its_qos(bag_folder):
     assert playlist.topics[0][3][0]["reliability"] == "best_effort"
 
 
-def test_what_cannot_be_read_is_named(tmp_path):
-    path = tmp_path / "odd.mcap"
+def _hand_written(path, schema_name, schema_text, channels):
+    """An MCAP with one schema and `channels` [(topic, message encoding, with schema?, data)], one
+    message each, as a foreign tool might write it."""
     with open(path, "wb") as f:
         writer = Writer(f)
         writer.start(profile="ros2")
-        schema = writer.register_schema("sensor_msgs/msg/Imu", "ros2msg", b"")
-        json_channel = writer.register_channel("/imu_json", "json", schema)
-        bare = writer.register_channel("/no_schema", "cdr", 0)
-        writer.add_message(json_channel, 1, b"{}", 1)
-        writer.add_message(bare, 2, b"\x00\x01\x00\x00", 2)
+        schema = writer.register_schema(schema_name, "ros2msg", schema_text)
+        for t, (topic, encoding, with_schema, data) in enumerate(channels, 1):
+            writer.add_message(writer.register_channel(topic, encoding, schema if with_schema else 0), t, data, t)
         writer.finish()
+    return path
+
+
+def test_unknown_message_type(tmp_path):
+    path = _hand_written(tmp_path / "foreign.mcap", "acme_msgs/msg/Widget", b"float64 x\n",
+                         [("/widget", "cdr", True, b"\x00\x01\x00\x00" + bytes(8))])
+    with pytest.raises(UnknownMessageTypeError, match=r"acme_msgs/msg/Widget.*/widget"):
+        read_messages(path)
+    assert len(list(read_raw(path))) == 1  # raw access needs no message class
+
+
+def test_what_cannot_be_read_is_named(tmp_path):
+    path = _hand_written(tmp_path / "odd.mcap", "sensor_msgs/msg/Imu", b"",
+                         [("/imu_json", "json", True, b"{}"), ("/no_schema", "cdr", False, b"\x00\x01\x00\x00")])
     with pytest.raises(UnsupportedEncodingError, match=r"/imu_json.*'json'.*CDR"):
         read_messages(path, ["/imu_json"])
     with pytest.raises(UnknownMessageTypeError, match="/no_schema has no schema"):

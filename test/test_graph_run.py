@@ -15,6 +15,7 @@ import pytest
 
 pytest.importorskip("rclpy")
 
+from metrics.bag import message_class  # noqa: E402
 from suspension_sil import topics as T  # noqa: E402
 from suspension_sil.config import ConfigWarning, load_config  # noqa: E402
 from suspension_sil.launch import graph_env, graph_plan, launch  # noqa: E402
@@ -111,7 +112,7 @@ def test_bag_deserialises_into_declared_types(multi):
         assert reader.get_header().profile == "ros2"
         for schema, channel, message in reader.iter_messages():
             assert schema.name == declared[channel.topic].replace("/msg/", "/msg/")
-            cls = T.message_class(schema.name)
+            cls = message_class(schema.name)
             assert isinstance(deserialize_message(message.data, cls), cls)
             counts[channel.topic] = counts.get(channel.topic, 0) + 1
     assert set(counts) == set(declared)

@@ -25,6 +25,12 @@ def _joint(value):
     return JointState(name=["valve"], velocity=[value])
 
 
+def _one_topic(**wire):
+    """(bus, wire publisher, in-process publisher) of topic /a."""
+    bus, out = IntraProcess({"/a"}), WirePublisher(**wire)
+    return bus, out, IntraPublisher(bus, out, "/a", JointState)
+
+
 def test_a_callback_runs_to_its_end_before_the_callbacks_its_messages_cause():
     bus = IntraProcess({"/a", "/b"})
     pub_a, pub_b = IntraPublisher(bus, WirePublisher(), "/a", JointState), IntraPublisher(bus, WirePublisher(), "/b", JointState)
@@ -46,9 +52,7 @@ def test_a_callback_runs_to_its_end_before_the_callbacks_its_messages_cause():
 
 
 def test_raw_subscribers_get_the_cdr_bytes_and_objects_go_to_the_others_unserialised():
-    bus = IntraProcess({"/a"})
-    wire = WirePublisher()
-    pub = IntraPublisher(bus, wire, "/a", JointState)
+    bus, wire, pub = _one_topic()
     got_raw, got_obj = [], []
     bus.subscribe("/a", JointState, got_raw.append, raw=True)
     bus.subscribe("/a", JointState, got_obj.append, raw=False)
@@ -62,9 +66,7 @@ def test_raw_subscribers_get_the_cdr_bytes_and_objects_go_to_the_others_unserial
 
 
 def test_bytes_published_reach_object_subscribers_decoded_and_outside_subscribers_as_sent():
-    bus = IntraProcess({"/a"})
-    wire = WirePublisher(outside=1)
-    pub = IntraPublisher(bus, wire, "/a", JointState)
+    bus, wire, pub = _one_topic(outside=1)
     got = []
     bus.subscribe("/a", JointState, got.append, raw=False)
     data = serialize_message(_joint(-1.25))
@@ -75,8 +77,7 @@ def test_bytes_published_reach_object_subscribers_decoded_and_outside_subscriber
 
 
 def test_an_inactive_lifecycle_publisher_drops():
-    bus = IntraProcess({"/a"})
-    pub = IntraPublisher(bus, WirePublisher(outside=1, is_activated=False), "/a", JointState)
+    bus, _, pub = _one_topic(outside=1, is_activated=False)
     got = []
     bus.subscribe("/a", JointState, got.append, raw=False)
     pub.publish(_joint(1.0))
@@ -85,8 +86,7 @@ def test_an_inactive_lifecycle_publisher_drops():
 
 
 def test_a_failing_callback_propagates_and_leaves_nothing_queued():
-    bus = IntraProcess({"/a"})
-    pub = IntraPublisher(bus, WirePublisher(), "/a", JointState)
+    bus, _, pub = _one_topic()
     got = []
 
     def fail(_msg):
@@ -102,8 +102,7 @@ def test_a_failing_callback_propagates_and_leaves_nothing_queued():
 
 
 def test_an_unsubscribed_callback_gets_nothing_more():
-    bus = IntraProcess({"/a"})
-    pub = IntraPublisher(bus, WirePublisher(), "/a", JointState)
+    bus, _, pub = _one_topic()
     got = []
     sub = bus.subscribe("/a", JointState, got.append, raw=False)
     pub.publish(_joint(1.0))
@@ -115,8 +114,7 @@ def test_an_unsubscribed_callback_gets_nothing_more():
 
 
 def test_a_drain_gives_the_executor_its_turn_when_its_budget_is_spent():
-    bus = IntraProcess({"/a"})
-    pub = IntraPublisher(bus, WirePublisher(), "/a", JointState)
+    bus, _, pub = _one_topic()
     got = []
 
     def echo(msg):  # a chain that never ends by itself, as a lockstep graph

@@ -176,15 +176,21 @@ class Listener:
         except Exception:  # noqa: BLE001 - shutdown while spinning
             pass
 
-    def call(self, service, timeout=10.0):
+    def call(self, service, timeout=10.0, idempotent=False):
+        """The Trigger response of `service`. A service can be discovered before it has matched the
+        client's request writer, so a first request may be lost: an idempotent call is sent again
+        until answered."""
         from std_srvs.srv import Trigger
         client = self.node.create_client(Trigger, service)
         assert client.wait_for_service(timeout_sec=timeout), service
-        future = client.call_async(Trigger.Request())
         end = time.monotonic() + timeout
-        while not future.done() and time.monotonic() < end:
-            time.sleep(0.01)
-        return future.result()
+        while True:
+            future = client.call_async(Trigger.Request())
+            resend = time.monotonic() + (1.0 if idempotent else timeout)
+            while not future.done() and time.monotonic() < min(end, resend):
+                time.sleep(0.01)
+            if future.done() or time.monotonic() >= end:
+                return future.result()
 
     def wait_for(self, count, timeout=20.0):
         end = time.monotonic() + timeout
@@ -235,7 +241,7 @@ def test_start_paused_then_step_ticks_then_resume(tmp_path, listener_env):
     try:
         proc = _replay(bag, "--topics", T.ROAD, "--start-paused", "--domain-id", str(domain(31)), "--json",
                        "--ros-args", "-p", "step_ticks:=5", "-r", "__node:=road_player", env=listener_env)
-        response = listener.call("/road_player/pause")  # the services answer while paused...
+        response = listener.call("/road_player/pause", idempotent=True)  # the services answer while paused...
         assert not response.success and response.message == "already paused"
         time.sleep(0.3)
         assert listener.got == []  # ...and nothing is published before a step

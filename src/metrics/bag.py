@@ -94,8 +94,9 @@ def _topic_stats_from_indexes(bag):
                 return None  # an index that points nowhere: trust the messages instead
             if not times:
                 continue
-            count, first, last = stats.get(channel_id, (0, min(times), max(times)))
-            stats[channel_id] = (count + len(times), min(first, min(times)), max(last, max(times)))
+            lo, hi = min(times), max(times)
+            count, first, last = stats.get(channel_id, (0, lo, hi))
+            stats[channel_id] = (count + len(times), min(first, lo), max(last, hi))
     return stats
 
 

@@ -44,7 +44,7 @@ def _node_class():
     from rclpy.serialization import deserialize_message, serialize_message
     from std_msgs.msg import Header
 
-    from .bag import BagWriter
+    from .bag import BagWriter, message_class
 
     class Metrics(GraphNode()):
         SECTION = "metrics"
@@ -101,7 +101,7 @@ def _node_class():
                 self.bag.add_topic(t.name, t.type, qos)
                 if t.publisher == "/metrics":
                     continue
-                cls = T.message_class(t.type)
+                cls = message_class(t.type, t.name)
                 self.create_subscription(cls, t.name, self._recorder(t.name), qos, raw=True)
             self.ack_pub = self.create_publisher(Header, T.RECORDER_ACK, status_qos)
             self.comfort_pub = self.create_publisher(DiagnosticArray, T.COMFORT, status_qos)

@@ -1,7 +1,7 @@
 """ROS 2 node `road_generator`: the road of the run, one sample per control tick on /road.
 
-Message in -> core -> message out: the whole road of the run is made once (`make_road`, one seed,
-one road, exactly the batch simulator's; or, with `road_from`, read from a bag by `recorded_road`),
+Message in -> core -> message out: the whole road of the run is made once (`scenario_road`, as the
+batch simulator makes it: from the seed, or with `road_from` read from a bag),
 and sample k is published stamped t_k. Pacing follows
 the plant's /clock: when /clock says t_k, samples up to k + 1 + lookahead are out (the plant needs
 k + 1 to step), so the road never runs far ahead of the graph and never makes the plant wait.
@@ -11,11 +11,9 @@ import sys
 
 from suspension_sil import topics as T
 from suspension_sil.rosnode import GraphNode, LocalParam, main_for
+from suspension_sil.scenario import scenario_road
 
 from metrics.bag import BagError
-
-from .recorded import recorded_road
-from .roads import make_road
 
 
 def _node_class():
@@ -39,9 +37,7 @@ def _node_class():
             cfg = self.config
             self.dt_ns = T.period_ns(cfg.shared["control_rate_hz"])
             try:
-                self.road = recorded_road(self.param("road_from"), cfg.shared["control_rate_hz"],
-                                          self.param("duration")) if self.param("road_from") else \
-                    make_road(cfg.nodes["road_generator"], cfg.shared, self.param("duration"))
+                self.road = scenario_road(cfg, self.param("duration"), self.param("road_from"))
             except BagError as exc:  # it names the file and what is wrong
                 raise SystemExit(f"{self.get_fully_qualified_name()}: {exc}") from None
             self.n = self.road.shape[0] - 1

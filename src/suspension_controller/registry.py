@@ -62,10 +62,6 @@ class ControllerSpec:
             return tuple(self.strut_law.SETTINGS)
         raise ValueError(f"unknown section {section!r}; expected {BODY_SECTION!r} or {STRUT_SECTION!r}")
 
-    def defaults(self, section):
-        """{key: default} of a section."""
-        return {s.key: s.default for s in self.settings_table(section)}
-
     def resolve(self, section, given):
         """Settings of a section for this controller: given values or defaults, checked; a key that
         no registered controller knows (and not ``model.*``) raises ValueError."""

@@ -126,7 +126,8 @@ def _node_class():
         def body_silent(self):
             """The oldest strut state has waited, and the body said nothing, for request_timeout."""
             timeout = self.param("request_timeout")
-            return self.inputs.first_only_age() > timeout and time.monotonic() - self.request_heard > timeout
+            # the cheap test first: it is false on every tick the body speaks
+            return time.monotonic() - self.request_heard > timeout and self.inputs.first_only_age() > timeout
 
         def body_back(self):
             if self.body_lost:  # the body controller speaks again: wait for it from the next tick on

@@ -43,9 +43,6 @@ PAPER_JACOBIAN_TRANSPOSED = ((0.0, -184968.5911, 0.3280848434),
 #: the eigenvalues the paper prints after eq. 28 (p1, p2, p3)
 PAPER_EIGENVALUES = (-1.45271e-7, -244.9874338, -755.0125660)
 
-STATE_NAMES = ("z_us", "v_us", "p_a")
-
-
 def paper_jacobian():
     """J of eq. 28 (3, 3): the transpose of the printed matrix."""
     return np.array(PAPER_JACOBIAN_TRANSPOSED, dtype=float).T

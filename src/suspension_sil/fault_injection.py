@@ -162,10 +162,6 @@ class ReceivedTopic:
             del self._history[old]
         return self._held
 
-    def dropped_until(self, k):
-        """How many messages of ticks 0..k this topic drops."""
-        return int(np.count_nonzero(self.dropped[:k + 1]))
-
 
 def _rng(spec, topic):
     # one independent sequence per (seed, topic, field): adding a fault elsewhere changes nothing here

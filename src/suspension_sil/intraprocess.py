@@ -31,32 +31,40 @@ class IntraProcess:
 
     def __init__(self, local_topics):
         self.local_topics = frozenset(local_topics)
-        self._subscribers = {}
+        self._subscribers = {}  # topic -> ([raw subscriptions], [object subscriptions])
         self._queue = deque()
+
+    def _of(self, topic):
+        return self._subscribers.get(topic, ((), ()))
 
     def subscribe(self, topic, msg_type, callback, raw):
         sub = IntraSubscription(self, topic, msg_type, callback, raw)
-        self._subscribers.setdefault(topic, []).append(sub)
+        self._subscribers.setdefault(topic, ([], []))[0 if raw else 1].append(sub)
         return sub
 
     def unsubscribe(self, sub):
-        subs = self._subscribers.get(sub.topic_name, [])
+        subs = self._of(sub.topic_name)[0 if sub.raw else 1]
         if sub in subs:
             subs.remove(sub)
 
     def subscriber_count(self, topic):
-        return len(self._subscribers.get(topic, ()))
+        raw, objects = self._of(topic)
+        return len(raw) + len(objects)
 
     def wants_bytes(self, topic):
-        return any(s.raw for s in self._subscribers.get(topic, ()))
+        return bool(self._of(topic)[0])
 
     def wants_objects(self, topic):
-        return any(not s.raw for s in self._subscribers.get(topic, ()))
+        return bool(self._of(topic)[1])
 
     def deliver(self, topic, msg, data):
-        """Queue `msg` (or, to raw subscribers, `data`) for every subscriber of `topic`."""
-        for sub in self._subscribers.get(topic, ()):
-            self._queue.append((sub.callback, data if sub.raw else msg))
+        """Queue `data` for every raw subscriber of `topic` and `msg` for every other one."""
+        raw, objects = self._of(topic)
+        queue = self._queue
+        for sub in raw:
+            queue.append((sub.callback, data))
+        for sub in objects:
+            queue.append((sub.callback, msg))
 
     def pending(self):
         return bool(self._queue)

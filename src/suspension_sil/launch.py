@@ -152,10 +152,9 @@ def launch(plan, out_dir, domain_id, composed=False, timeout=None, echo=None):
     try:
         try:
             if composed:
-                path = plan_path
-                with open(path, "w") as f:
+                with open(plan_path, "w") as f:
                     json.dump([asdict(s) for s in plan], f, indent=1)
-                groups = [("composed", [sys.executable, "-m", "suspension_sil.launch", path])]
+                groups = [("composed", [sys.executable, "-m", "suspension_sil.launch", plan_path])]
             else:
                 groups = [(s.fqn, [sys.executable, "-m", s.module] + s.ros_args + LOG_ARGS) for s in plan]
             for name, cmd in groups:
@@ -184,7 +183,7 @@ def launch(plan, out_dir, domain_id, composed=False, timeout=None, echo=None):
         except _Stop:
             raise KeyboardInterrupt(f"stopped by signal {stop['signal']}") from None
     finally:
-        for s, h in old.items():
+        for s in old:
             signal.signal(s, signal.SIG_IGN)
         try:
             stop_all(procs)

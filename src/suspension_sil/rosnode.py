@@ -309,10 +309,11 @@ def make_graph_node(base):
             return pub if bus is None else intraprocess.IntraPublisher(bus, pub, name, msg_type)
 
         def create_subscription(self, msg_type, topic, callback, qos_profile, **kwargs):
-            bus = intraprocess.bus_for(self.resolve_topic_name(topic))
+            name = self.resolve_topic_name(topic)
+            bus = intraprocess.bus_for(name)
             if bus is None:
                 return super().create_subscription(msg_type, topic, callback, qos_profile, **kwargs)
-            return bus.subscribe(self.resolve_topic_name(topic), msg_type, callback, kwargs.get("raw", False))
+            return bus.subscribe(name, msg_type, callback, kwargs.get("raw", False))
 
         def destroy_publisher(self, publisher):
             return super().destroy_publisher(getattr(publisher, "_pub", publisher))

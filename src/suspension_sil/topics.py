@@ -208,13 +208,6 @@ def subscriber_count(topic_name, graph):
     raise KeyError(f"{topic_name} is not a topic of this graph")
 
 
-def message_class(type_name):
-    """The rclpy class of 'pkg/msg/Type'."""
-    import importlib
-    pkg, ns, name = type_name.split("/")
-    return getattr(importlib.import_module(f"{pkg}.{ns}"), name)
-
-
 def table_markdown(graph=None):
     """The README table of the topics."""
     rows = ["| topic | type | rate | publisher | subscribers | units / layout | QoS |", "|---|---|---|---|---|---|---|"]
@@ -256,7 +249,7 @@ def raw_stamp_ns(data):
 
 # ---------------------------------------------------------------- messages <-> core arrays
 
-_NAN3 = (math.nan, math.nan)
+_NAN2 = (math.nan, math.nan)
 
 
 class Messages:
@@ -304,8 +297,8 @@ class Messages:
         msg = self.JointState(name=list(STRUT_JOINTS))
         tick_stamp(msg.header.stamp, k, self.dt_ns)
         msg.position = [float(y[m.Y_STROKE + i]), float(y[m.Y_CYL_P + i]), float(y[m.Y_ACC_P + i])]
-        msg.velocity = [float(y[m.Y_STROKE_RATE + i]), *_NAN3]
-        msg.effort = [float(y[m.Y_STRUT_FORCE + i]), *_NAN3]
+        msg.velocity = [float(y[m.Y_STROKE_RATE + i]), *_NAN2]
+        msg.effort = [float(y[m.Y_STRUT_FORCE + i]), *_NAN2]
         return msg
 
     def plant_corners(self, y, k):

@@ -57,7 +57,8 @@ def main(args):
     from .simulate import check_controllers, summary
 
     config = scenario_config(args)
-    check_controllers(config, [args.controller, *args.standby, *(name for _, name in args.swap_at)])
+    standby = args.standby + [name for _, name in args.swap_at]
+    check_controllers(config, [args.controller, *standby])
     out = out_dir(args.out or Path("runs") / datetime.datetime.now().strftime("%Y%m%d-%H%M%S"))
     (out / "params.yaml").write_text(config.to_ros_yaml())
     command_line = "suspension-sil " + shlex.join(sys.argv[1:])
@@ -65,7 +66,6 @@ def main(args):
     from suspension_plant.command_selector import swap_ticks
     from .. import topics as T
     from ..fault_injection import FaultSpecError, received_specs
-    standby = args.standby + [name for _, name in args.swap_at]
     unknown = [name for name in standby if name not in registry.names()]
     try:
         if unknown:
