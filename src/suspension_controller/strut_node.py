@@ -52,6 +52,9 @@ def _node_class():
                     LocalParam("request_timeout", 0.2, "wall time the body controller may be silent (no requested "
                                "force) while a strut state waits, before the static force is used [s]", low=1e-3,
                                high=60.0, read_only=False),
+                    LocalParam("startup_timeout", 30.0, "as request_timeout before the body controller's first "
+                               "requested force (it starts, discovers and compiles its law) [s]", low=1e-3,
+                               high=600.0),
                     LocalParam("graph", T.node_keys(), "fully qualified names of the graph's nodes")] \
                 + lifecycle_params() + setting_params(registry.get(name), STRUT_SECTION, config)
 
@@ -125,7 +128,9 @@ def _node_class():
 
         def body_silent(self):
             """The oldest strut state has waited, and the body said nothing, for request_timeout."""
-            timeout = self.param("request_timeout")
+            # the first request may take long (the body law's first step compiles its kernels): in
+            # lockstep a wall-clock guess there would make tick 0 depend on the machine's speed
+            timeout = self.param("request_timeout" if self.request_tick >= 0 else "startup_timeout")
             # the cheap test first: it is false on every tick the body speaks
             return time.monotonic() - self.request_heard > timeout and self.inputs.first_only_age() > timeout
 
