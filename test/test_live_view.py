@@ -72,7 +72,8 @@ class Viewer:
             try:
                 sock.connect(("127.0.0.1", self.port))
                 return connect(f"ws://127.0.0.1:{self.port}", sock=sock, subprotocols=[SUBPROTOCOL],
-                               max_queue=1 if self.stall else 4096, max_size=None)
+                               max_queue=1 if self.stall else 4096, max_size=None,
+                               close_timeout=0.5 if self.stall else 10)  # a stalled client's close is not answered
             except OSError:
                 sock.close()
                 if time.monotonic() > end:
