@@ -80,7 +80,7 @@ def test_a_scheduled_swap_at_0_waits_for_the_new_set_and_applies(plants):
     assert node.gate.k == 0 and _waits_for_commands(node)
     _speak(node, 1, 0, [2e-5] * 4)
     # tick 0 applied the new set's 2e-5, less the paper valve's dead zone (0.002 u_max, u_max = 1e-3)
-    applied = node.plant.outputs[0, m.Y_VALVE_FLOW:m.Y_VALVE_FLOW + 4]
+    applied = node.run.plant.outputs[0, m.Y_VALVE_FLOW:m.Y_VALVE_FLOW + 4]
     assert node.gate.k == 1 and applied == pytest.approx([2e-5 - 2e-6] * 4, rel=1e-12)
     values = node.status()[2]
     assert [(s["from"], s["to"], s["tick"]) for s in values["swaps"]] == [("sliding", "adaptive", 0)]
@@ -137,16 +137,3 @@ def test_run_time_parameters_reach_the_gate_and_a_swap_applies_from_the_next_tic
     values = node.status()[2]
     assert node.gate.k == 2 and values["controller_set"] == "adaptive"
     assert [(s["from"], s["to"], s["tick"]) for s in values["swaps"]] == [("sliding", "adaptive", 1)]
-
-
-def test_a_long_wait_says_what_it_waits_for(plants):
-    node = plants()
-    node.advance()
-    said = []
-    node.get_logger().warning = said.append
-    node._say_waiting(time.monotonic() + 5.0)
-    assert said == []                                   # not before WAIT_SAY_S
-    node._say_waiting(time.monotonic() + 10.2)
-    node._say_waiting(time.monotonic() + 10.3)          # once per WAIT_SAY_S
-    assert len(said) == 1 and "t = 0.0000 s has waited 10 s for commands of /fr/strut_controller, " \
-        "/fl/strut_controller, /rl/strut_controller, /rr/strut_controller" in said[0], said

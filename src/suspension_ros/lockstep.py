@@ -169,10 +169,11 @@ class Lockstep:
         """How long [s] the current tick waits for commands in real time: startup_timeout at tick 0."""
         return self.startup_timeout if self.k == 0 else self.command_timeout
 
-    def silent(self, now):
+    def silent(self, now, verdict=None):
         """What input of INPUTS the current tick has waited for longer than `input_timeout` (when
-        above 0) since the last one came (a description for the message), or None."""
-        verdict = self.ready(now)
+        above 0) since the last one came (a description for the message), or None. verdict: the
+        tick's `ready(now)` if the caller has it."""
+        verdict = self.ready(now) if verdict is None else verdict
         if not self.input_timeout or not isinstance(verdict, Waiting) or now - self.input_since <= self.input_timeout:
             return None
         inputs = [on for on in verdict.on if on in INPUTS]

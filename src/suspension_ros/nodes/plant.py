@@ -14,7 +14,6 @@ closed-loop equilibrium of `controller` on road sample 0), follows /clock, publi
 import sys
 import time
 
-import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import AccelStamped
 from nav_msgs.msg import Odometry
@@ -23,63 +22,26 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Header
 
 from suspension_controller import registry
-from suspension_controller.closed_loop import closed_loop_equilibrium
-from suspension_params import BOOL, FLOAT, INT, STR, Param
-from suspension_plant import parameters as P
 from suspension_plant.corners import CORNERS
-from suspension_plant.plant import Plant, PlantFault
+from suspension_plant.plant import PlantFault
 from suspension_ros import topics as T
 from suspension_ros.command_selector import CommandSelector, parse_swaps, swap_ticks
 from suspension_ros.fault_injection import FaultSpecError, parse_faults, received
-from suspension_ros.lockstep import Done, Lockstep, Waiting
+from suspension_ros.lockstep import Lockstep
 from suspension_ros.node_base import GraphNode, main_for
+from suspension_ros.plant_run import LIVE, Applied, Finished, PlantRun, run_parameters
 
-#: how often [s] of one tick's wait the plant says what it waits for (lockstep waits for a live
-#: node however long it takes: this is how a stuck run shows why)
-WAIT_SAY_S = 10.0
 #: how often [s] the plant looks for controller sets that joined the running graph
 SET_SCAN_S = 0.5
-#: parameters settable at run time -> (the node's object, its attribute) they set
-LIVE = {"command_timeout": ("gate", "command_timeout"), "input_timeout": ("gate", "input_timeout"),
-        "missing_ticks_passive": ("selector", "missing_ticks_passive"),
-        "command_stale_time": ("selector", "stale_time"), "plausible_flow_factor": ("selector", "plausible_factor")}
+
 
 
 class PlantNode(GraphNode):
     SECTION = "plant"
-    gate = selector = None  # the passive twin has no selector
-    plant = None            # until road sample 0
+    selector = None  # the passive twin has none
 
     def extra_parameters(self, config):
-        return (
-            Param("controller", STR, "sliding", "", "controller whose closed-loop equilibrium is the initial state",
-                  choices=registry.names()),
-            Param("passive", BOOL, False, "", "passive twin: valves closed, follows /clock, publishes body/accel"),
-            Param("realtime", BOOL, False, "", "pace to wall time instead of lockstep"),
-            Param("command_timeout", FLOAT, 0.5, "s", "real time: wall time the end of the run waits for the "
-                  "last commands (lockstep waits for a live node however long it takes)", min=1e-3, max=60.0,
-                  read_only=False),
-            Param("missing_ticks_passive", INT, 5, "", "ticks a lost node's corner holds its last command before "
-                  "its valve is closed (u = 0)", min=1, max=1000000, read_only=False),
-            Param("recorder_lag", INT, 20, "", "lockstep: ticks the recorder may lag behind (0: do not wait)",
-                  min=0, max=400),
-            Param("startup_timeout", FLOAT, 30.0, "s", "real time: wall time tick 0 waits for the first command "
-                  "of every corner (nodes start, discover and load their code)", min=1e-3, max=600.0),
-            Param("input_timeout", FLOAT, 0.0, "s", "wall time without road sample or recorder progress after "
-                  "which the run fails (0: never; the launcher's evidence ends a run whose node died)", min=0.0,
-                  max=3600.0, read_only=False),
-            Param("controller_set", STR, "", "", "the controller set whose commands are applied ('': the set "
-                  "under test, named by `controller`); set at run time: a swap at the next tick boundary",
-                  read_only=False),
-            Param("swap_at", STR, "", "", "scheduled swaps, ';'-separated T:SET (sim time [s], set name)"),
-            Param("standby_lag", INT, 20, "", "lockstep: ticks a standby set may lag behind", min=1, max=400),
-            Param("command_stale_time", FLOAT, 0.05, "s", "real time: age of the latest command after which a "
-                  "corner is passive (steady clock)", min=1e-4, max=60.0, read_only=False),
-            Param("plausible_flow_factor", FLOAT, 10.0, "", "a command beyond this times u_max (or NaN, infinite) "
-                  "closes the valve", min=1.0, max=1e6, read_only=False),
-            Param("faults", STR, "", "", "injected faults of received valve commands, ';'-separated specs "
-                  "(suspension_ros.fault_injection)"),
-        )
+        return run_parameters(registry.names())
 
     def __init__(self, args=None, cli_args=None):
         super().__init__("plant", args, cli_args)
@@ -104,11 +66,11 @@ class PlantNode(GraphNode):
                 self.create_subscription(Header, T.RECORDER_ACK, self.on_ack, T.status_qos())
         self.create_subscription(JointState, T.ROAD, self.on_road, qos)
         self.lost = []  # "node: reason" of each lost node the plant heard of
-        self._said = None  # (tick, multiple of WAIT_SAY_S) of the last "waiting for" said
         self.gate = Lockstep(n, 1.0 / rate, self.selector, schedule, realtime, recorder_lag,
                              startup_timeout=self.param("startup_timeout"),
                              command_timeout=self.param("command_timeout"),
                              input_timeout=self.param("input_timeout"), now=time.monotonic())
+        self.run = PlantRun(self.config, self.param("controller"), self.config.nodes["plant"]["substeps"], self.gate)
         self._paced = None  # real time: the timer that steps the ticks after tick 0
         self.open_when_discovered(self._discovered, 0.005)
         self.create_timer(0.005, self.on_timer, clock=self.steady)
@@ -194,28 +156,17 @@ class PlantNode(GraphNode):
     def on_timer(self):
         if not self.ready or self.finished:
             return
-        now = time.monotonic()
-        self.gate.expire(now)
-        silent = self.gate.silent(now)
+        silent, waiting = self.run.look(time.monotonic(), self._nodes_of)
         if silent:
             self.fail(f"{self.get_fully_qualified_name()}: no {silent} for {self.gate.input_timeout:g} s "
                       f"at t = {self.gate.k * self.gate.dt:.4f} s")
-        self._say_waiting(now)
+        if waiting:
+            self.get_logger().warning(waiting)
         self.advance()
 
-    def _say_waiting(self, now):
-        verdict, waited = self.gate.ready(now), now - self.gate.wait_since
-        if not isinstance(verdict, Waiting) or waited < WAIT_SAY_S or not self.gate.started:
-            return
-        said = (self.gate.k, int(waited // WAIT_SAY_S))
-        if said == self._said:
-            return
-        self._said = said
+    def _nodes_of(self, corners):
         node_of = {where: node for node, where in self.corner_of.items()}
-        what = [f"commands of {', '.join(node_of[c] for c in verdict.corners)}" if on == "commands"
-                else self.gate.describe(on) for on in verdict.on]
-        self.get_logger().warning(f"t = {self.gate.k * self.gate.dt:.4f} s has waited {waited:.0f} s for "
-                                  f"{'; '.join(what)}")
+        return [node_of[c] for c in corners]
 
     # ---------------------------------------------------------------- ticks
     def advance(self):
@@ -224,41 +175,23 @@ class PlantNode(GraphNode):
             self._run()
 
     def _run(self):
-        while not self.finished:
-            now = time.monotonic()
-            verdict = self.gate.ready(now)
-            if isinstance(verdict, Waiting):
-                return
-            if isinstance(verdict, Done):
-                self.gate.end(now)
-                if self._paced is not None:
-                    self._paced.cancel()
-                self.finish()
-            elif self.plant is None:
-                self._start()
-            else:
-                self._step(now)
-                if self.gate.realtime and self._paced is None:  # tick 0 had its commands: pace to wall time
-                    self._paced = self.create_timer(self.gate.dt, self._run, clock=self.steady)
-                    return
-
-    def _start(self):
-        road = self.gate.road[0]
-        x0, f0, _ = closed_loop_equilibrium(self.config, self.param("controller"), road)
-        self.plant = Plant(P.pack(self.config.shared), x0, f0, road[None], self.gate.dt,
-                           self.config.nodes["plant"]["substeps"])
-        self._say_refusals(self.gate.start(time.monotonic()))  # tick 0 waits from now, not from before the solve
-        self.publish_outputs()
-
-    def _step(self, now):
-        commands, road = self.gate.take(now)
-        self._say(commands)
         try:
-            self.plant.step(np.array([commands.u]), road[None])
+            for event in self.run.ticks(time.monotonic):
+                if isinstance(event, Finished):
+                    if self._paced is not None:
+                        self._paced.cancel()
+                    self.finish()
+                elif isinstance(event, Applied):
+                    self._say(event.commands)
+                else:
+                    self._say_refusals(event.refusals)
+                    self.publish_outputs()
+                    if self.gate.realtime and self.gate.k > 0 and self._paced is None:
+                        # tick 0 had its commands: pace to wall time
+                        self._paced = self.create_timer(self.gate.dt, self._run, clock=self.steady)
+                        return
         except PlantFault as exc:
             self.fail(f"{self.get_fully_qualified_name()}: {exc}")
-        self._say_refusals(self.gate.stepped(time.monotonic()))
-        self.publish_outputs()
 
     def _say(self, commands):
         event = commands.swap
@@ -279,7 +212,7 @@ class PlantNode(GraphNode):
             self.publish_diagnostics()
 
     def publish_outputs(self):
-        y, k, msgs = self.plant.outputs[0], self.gate.k, self.msgs
+        y, k, msgs = self.run.plant.outputs[0], self.gate.k, self.msgs
         # the body controller's inputs first: its chain to the struts is the longest of the tick
         if not self.is_passive:
             self.send(*self.odom_pub, msgs.odometry(y, k))
@@ -300,7 +233,7 @@ class PlantNode(GraphNode):
     def _after_set(self, parameters):
         super()._after_set(parameters)
         for p in parameters:
-            if p.name in LIVE and getattr(self, LIVE[p.name][0]) is not None:
+            if p.name in LIVE and getattr(self, LIVE[p.name][0], None) is not None:
                 setattr(getattr(self, LIVE[p.name][0]), LIVE[p.name][1], p.value)
             if p.name == "controller_set" and self.selector is not None:  # checked: from the tick not applied yet
                 self.selector.swap(p.value or self.selector.sets[0], self.gate.k)
@@ -308,20 +241,12 @@ class PlantNode(GraphNode):
 
     def status(self):
         k, dt = self.gate.k, self.gate.dt
-        values = {"tick": k, "ticks": self.gate.n, "sim_time": k * dt,
-                  "mode": "realtime" if self.gate.realtime else "lockstep"}
-        if self.plant is not None:
-            c = self.plant.counters[0]
-            values.update(liftoff_time_s=c[0].tolist(), bump_stop_time_s=c[1].tolist(),
-                          valve_saturated_ticks=[int(v) for v in c[2]], cavitation_time_s=c[3].tolist(),
-                          static_force=self.plant.static_force[0].tolist())
+        values = self.run.status(time.monotonic())
         open_faults = [] if self.selector is None else self.selector.open_faults()
-        values.update({} if self.selector is None else self.selector.status(), **self.gate.timing(time.monotonic()))
         if self.selector is not None:
             values.update(lost_nodes=self.lost)
         message = "; ".join(["finished" if self.finished else f"t = {k * dt:.3f} s"] + open_faults)
         return (1 if open_faults else 0), message, values
-
 
 def main(args=None):
     return main_for(PlantNode, args)
