@@ -1,5 +1,6 @@
 """What the benches share: presets without the known-quirk warning, a road, a command sequence."""
 
+import sys
 import warnings
 
 import numpy as np
@@ -28,3 +29,37 @@ def valve_commands(p, n, dt):
     """A given command sequence (n, 4) [m^3/s]: slow sines through the dead zone, 5% of u_max."""
     t = np.arange(n) * dt
     return 0.05 * p[P.MAX_FLOW] * np.sin(2 * np.pi * np.outer(t, [3.0, 4.0, 5.0, 6.0]))
+
+
+def graph_run(composed, duration, sets=(), domain=None, realtime=False, watch=None):
+    """One run of the default graph (sliding, paper preset) with `sets`: (report, start-up [s]:
+    the call of `launch` to the recorder receiving /clock of tick 0, warm numba cache). watch: a
+    callable started on a thread with the launcher's pid before the nodes start (CPU sampling)."""
+    import os
+    import tempfile
+    import threading
+    import time
+    from pathlib import Path
+
+    from suspension_bag import read_raw
+    from suspension_ros import topics as T
+    from suspension_ros.launch import free_domain, graph_plan, launch
+    from suspension_sil.report import build_report
+
+    config = preset("paper", sets)[0]
+    mode = "realtime" if realtime else "lockstep"
+    with tempfile.TemporaryDirectory() as tmp:
+        out = Path(tmp)
+        (out / "params.yaml").write_text(config.to_ros_yaml())
+        plan = graph_plan("sliding", duration, out / "params.yaml", out / "run.mcap", realtime=realtime)
+        if watch is not None:
+            threading.Thread(target=watch, args=(os.getpid(),), daemon=True).start()
+        start_ns = time.time_ns()
+        launched = launch(plan, tmp, free_domain() if domain is None else domain, composed=composed,
+                          timeout=60 + 50 * duration)
+        report = build_report(out / "run.mcap", config, "sliding", mode, launched["nodes"], duration)
+        first_clock = next(read_raw(out / "run.mcap", [T.CLOCK])).publish_time_ns
+    bad = {k: v for k, v in report["topics"].items() if v["expected"] != v["recorded"]}
+    if bad:
+        print(f"warning: counts differ: {bad}", file=sys.stderr)
+    return report, (first_clock - start_ns) * 1e-9

@@ -1,48 +1,164 @@
 """Real-time factor of the ROS 2 graph in lockstep (sim time / wall time of the plant, start-up
-excluded), every node its own process and all nodes in one process.
+excluded), every node its own process and all nodes in one process; the start-up of each (the
+call of the launcher to tick 0, warm numba cache) and, from the multi-process run, where a tick's
+CPU goes: per node (sampled from /proc), and split into numerics, message building,
+(de)serialisation, the recorder, and the rest (DDS, wake-ups, executors, callbacks) per delivery.
 
-    python bench/graph_speed.py [--duration 5] [--set control_rate_hz=500]
+    python bench/graph_speed.py [--duration 10] [--set control_rate_hz=500]
 
 The last line reads `multi-process: X composed: Y`.
 """
 
 import argparse
 import os
-import sys
-import tempfile
-import warnings
-from pathlib import Path
+import threading
+import time
 
-from suspension_config.loader import ConfigWarning, load_config
-from suspension_ros.launch import graph_plan, launch
-from suspension_sil.report import build_report
+import numpy as np
+
+from _common import graph_run, preset, rough_road
+from suspension_plant import model as m
+from suspension_ros import topics as T
+
+CLK_TCK = os.sysconf("SC_CLK_TCK")
 
 
-def factor(composed, duration, sets, domain):
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", ConfigWarning)
-        config = load_config("paper", sets=sets)
-    with tempfile.TemporaryDirectory() as tmp:
-        out = Path(tmp)
-        (out / "params.yaml").write_text(config.to_ros_yaml())
-        plan = graph_plan("sliding", duration, out / "params.yaml", out / "run.mcap")
-        launched = launch(plan, tmp, domain, composed=composed, timeout=60 + 50 * duration)
-        report = build_report(out / "run.mcap", config, "sliding", "lockstep", launched["nodes"], duration)
-    bad = {k: v for k, v in report["topics"].items() if v["expected"] != v["recorded"]}
-    if bad:
-        print(f"warning: counts differ: {bad}", file=sys.stderr)
-    return report["real_time_factor"]
+class CpuSampler:
+    """CPU seconds of every descendant process of a pid, by node name, sampled every 0.1 s
+    until `stop` (the last sample before a process ends is its figure: nodes idle at the end)."""
+
+    def __init__(self):
+        self.cpu = {}  # pid -> (node name, CPU seconds)
+        self.stop = threading.Event()
+
+    def __call__(self, parent):
+        while not self.stop.is_set():
+            for pid in _descendants(parent):
+                seen = _cpu_and_name(pid)
+                if seen is not None:
+                    self.cpu[pid] = seen
+            time.sleep(0.1)
+
+    def by_node(self):
+        totals = {}
+        for name, seconds in self.cpu.values():
+            totals[name] = totals.get(name, 0.0) + seconds
+        return totals
+
+
+def _descendants(parent):
+    children = {}
+    for entry in os.listdir("/proc"):
+        if entry.isdigit():
+            try:
+                with open(f"/proc/{entry}/stat") as f:
+                    ppid = int(f.read().rsplit(")", 1)[1].split()[1])
+            except (OSError, IndexError, ValueError):
+                continue
+            children.setdefault(ppid, []).append(int(entry))
+    found, todo = [], [parent]
+    while todo:
+        for child in children.get(todo.pop(), []):
+            found.append(child)
+            todo.append(child)
+    return found
+
+
+def _cpu_and_name(pid):
+    try:
+        with open(f"/proc/{pid}/stat") as f:
+            fields = f.read().rsplit(")", 1)[1].split()
+        with open(f"/proc/{pid}/cmdline", "rb") as f:
+            argv = f.read().decode(errors="replace").split("\0")
+    except OSError:
+        return None
+    remaps = dict(a.split(":=", 1) for a in argv if a.startswith(("__node:=", "__ns:=")))
+    if "__node" not in remaps:
+        return None  # not a node (the composed process is not sampled)
+    name = remaps.get("__ns", "/").rstrip("/") + "/" + remaps["__node"]
+    return name, (int(fields[11]) + int(fields[12])) / CLK_TCK
+
+
+def _per_call(fn, repeat=2000):
+    fn()
+    start = time.perf_counter()
+    for _ in range(repeat):
+        fn()
+    return (time.perf_counter() - start) / repeat
+
+
+def message_costs(dt):
+    """[s] per message of building, serialising and deserialising the per-tick messages, by topic
+    kind (the plant's outputs with a real output vector, the controllers' requests and commands)."""
+    from rclpy.serialization import deserialize_message, serialize_message
+    msgs, y = T.Messages(int(round(dt * 1e9))), np.linspace(0.1, 1.0, m.N_OUT)
+    builders = {"odometry": lambda: msgs.odometry(y, 7), "accel": lambda: msgs.accel(y, 7),
+                "strut_state": lambda: msgs.strut_state(y, 1, 7), "plant_corners": lambda: msgs.plant_corners(y, 7),
+                "road": lambda: msgs.road(y[:4], 7), "requested_force": lambda: msgs.requested_force(1.0, 2.0, 7),
+                "clock": lambda: msgs.clock(7)}
+    costs = {}
+    for kind, build in builders.items():
+        msg = build()
+        data = serialize_message(msg)
+        costs[kind] = (_per_call(build), _per_call(lambda: serialize_message(msg)),
+                       _per_call(lambda: deserialize_message(data, type(msg))))
+    return costs
+
+
+def numerics_per_tick(duration, sets):
+    """[s] of the core's numerics per tick: the closed loop of the sliding law and the passive
+    car, batch, one scenario each (what the graph's plant, twin and controllers compute)."""
+    from suspension_sil import simulate
+    config = preset("paper", sets)[0]
+    road = rough_road(config, duration, seed=1, power=1e-2)[None]
+    simulate.run(config, "sliding", road[:, :11])  # compile (cached on disk)
+    start = time.perf_counter()
+    simulate.run(config, "sliding", road)
+    simulate.run(config, "passive", road)
+    return (time.perf_counter() - start) / (road.shape[1] - 1)
+
+
+def breakdown(duration, sets):
+    sampler = CpuSampler()
+    report, _ = graph_run(False, duration, sets, watch=sampler)
+    sampler.stop.set()
+    config = preset("paper", sets)[0]
+    dt = 1.0 / config.shared["control_rate_hz"]
+    n = int(round(duration / dt))
+    nodes = sampler.by_node()
+    total = sum(nodes.values()) / n
+    table = T.topics(report["nodes"])
+    deliveries = sum(len(t.subscribers) for t in table if t.per_tick)
+    messages = sum(1 for t in table if t.per_tick)
+    decoded = sum(1 for t in table if t.per_tick for who in t.subscribers if who != "/metrics")  # raw bytes there
+    costs = message_costs(dt)
+    mean = np.mean(list(costs.values()), axis=0)  # build, serialise, deserialise of a typical message
+    numerics = numerics_per_tick(duration, sets)
+    recorder = nodes.get("/metrics", 0.0) / n
+    build, ser, de = messages * mean[0], messages * mean[1], decoded * mean[2]
+    rest = total - recorder - numerics - build - ser - de
+    print(f"CPU per tick, multi-process, {1 / dt:.0f} Hz ({messages} per-tick messages, {deliveries} deliveries): "
+          f"{1e6 * total:.0f} us")
+    for name, seconds in sorted(nodes.items(), key=lambda kv: -kv[1]):
+        print(f"  {name:28s} {1e6 * seconds / n:7.0f} us")
+    print(f"  parts: numerics {1e6 * numerics:.0f} us, building messages {1e6 * build:.0f} us, serialising "
+          f"{1e6 * ser:.0f} us, deserialising {1e6 * de:.0f} us ({decoded} decoded; the recorder keeps raw bytes), "
+          f"recorder {1e6 * recorder:.0f} us, the rest {1e6 * rest:.0f} us "
+          f"({1e6 * rest / deliveries:.0f} us per delivery: DDS, wake-up, executor, callback)")
+    print("  per message [us] (build, serialise, deserialise): " + ", ".join(
+        f"{kind} {1e6 * b:.1f}/{1e6 * s:.1f}/{1e6 * d:.1f}" for kind, (b, s, d) in costs.items()))
 
 
 def main(argv=None):
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--duration", type=float, default=5.0, help="simulated seconds per run (default 5)")
+    p.add_argument("--duration", type=float, default=10.0, help="simulated seconds per run (default 10)")
     p.add_argument("--set", action="append", default=[], dest="sets", help="configuration override, e.g. control_rate_hz=500")
     args = p.parse_args(argv)
-    base = 1 + os.getpid() % 90
-    x = factor(False, args.duration, args.sets, base)
-    y = factor(True, args.duration, args.sets, base + 1)
-    print(f"multi-process: {x:.2f} composed: {y:.2f}")
+    breakdown(min(args.duration, 5.0), args.sets)
+    x_report, x_start = graph_run(False, args.duration, args.sets)
+    y_report, y_start = graph_run(True, args.duration, args.sets)
+    print(f"start-up (launch to tick 0): multi-process {x_start:.1f} s, composed {y_start:.1f} s")
+    print(f"multi-process: {x_report['real_time_factor']:.2f} composed: {y_report['real_time_factor']:.2f}")
 
 
 if __name__ == "__main__":

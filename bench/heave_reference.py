@@ -21,8 +21,8 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
-from _common import preset  # noqa: E402
 
+from _common import preset  # noqa: E402
 from road_generator import ramp_road  # noqa: E402
 from suspension_controller.closed_loop import closed_loop_equilibrium  # noqa: E402
 from suspension_sil.simulate import run  # noqa: E402

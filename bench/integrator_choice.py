@@ -9,8 +9,8 @@ and the cost per control tick.
 import time
 
 import numpy as np
-from _common import preset, rough_road, valve_commands
 
+from _common import preset, rough_road, valve_commands
 from suspension_plant import model as m
 from suspension_plant.equilibrium import static_state
 from suspension_plant.linearise import jacobian, spectral_radius

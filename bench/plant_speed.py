@@ -8,8 +8,8 @@ of it would take minutes) and expressed as its own real-time factor.
 import time
 
 import numpy as np
-from _common import preset, rough_road, valve_commands
 
+from _common import preset, rough_road, valve_commands
 from suspension_plant.equilibrium import static_state
 from suspension_plant.plant import Plant
 from suspension_plant.reference import reference_run
