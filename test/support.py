@@ -117,6 +117,15 @@ def preset_config(name="paper", sets=()):
         return load_config(name, sets=sets)
 
 
+#: a 1 s run whose passive twin, and only it, reaches an impossible state after the warm-up: a bump
+#: at 0.6 s drives its struts onto their bump stops, which this overlay, applied to the passive twin
+#: alone, makes so stiff (1e15 N/m) that RK4 at the plant's step blows up (t = 0.839 s); the active
+#: car, with the preset's bump stops, rides it out. The stiffness does not move the initial state.
+BUMP_ROAD = ["road_generator.kind=event", "road_generator.event=bump", "road_generator.event_height=0.2",
+             "road_generator.event_start=0.6"]
+PASSIVE_ONLY = ["bump_stop.stiffness=1.0e+15"]
+
+
 def preset(name="paper", **overrides):
     """A preset's shared ("/**") parameters as a flat dict, with overrides given as keyword
     arguments with "__" for "." (hysteresis__mu1=1.0)."""

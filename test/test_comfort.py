@@ -6,7 +6,7 @@ import math
 import numpy as np
 import pytest
 
-from metrics.comfort import METRIC_DOCS, SCORE_DOCS, Trace, compute_metrics, ja, jc, metric_table_markdown, rms
+from metrics.comfort import METRIC_DOCS, SCORE_DOCS, Trace, compute_metrics, head, ja, jc, metric_table_markdown, rms
 from metrics.iso2631 import wk_rms
 
 DT = 1e-3
@@ -163,7 +163,8 @@ def test_scores_accelerations_and_counters_in_the_full_result():
 def test_schema_is_exact_documented_and_json_plain():
     active, passive, stroke_max, static, _ = corner_trace()
     out = compute_metrics(active, passive, stroke_max, static, WARMUP)
-    assert set(out) == {"Jc", "Ja", "metrics"} == set(SCORE_DOCS) | {"metrics"}
+    assert set(out) == {"Jc", "Ja", "window_s", "reference_fault", "metrics"} == set(SCORE_DOCS) | {"metrics"}
+    assert out["window_s"] == [WARMUP, pytest.approx(10.5)] and out["reference_fault"] is None
     assert list(out["metrics"]) == list(METRIC_DOCS)
     for key, value in out["metrics"].items():
         if isinstance(value, list):
@@ -174,6 +175,32 @@ def test_schema_is_exact_documented_and_json_plain():
     assert json.loads(json.dumps(out)) == out
     table = metric_table_markdown()
     assert all(f"`{key}`" in table for key in METRIC_DOCS)
+
+
+def test_a_passive_twin_cut_short_by_its_fault_is_compared_where_both_are_valid():
+    m = int(round(5.5 / DT))  # the twin's last valid sample is the one before t = 5.5 s: a 5 s window of whole periods
+    # after the twin's fault the active car rides ten times rougher: none of that may reach Jc, Ja
+    active = make_trace(heave=np.where(T < 5.5, 0.5, 5.0) * np.sin(W * T), roll=np.where(T < 5.5, 0.2, 2.0) * np.sin(W * T))
+    whole = make_trace(heave=np.sin(W * T), roll=0.4 * np.sin(W * T))
+    fault = {"message": "corner 1: state wheel_z is not finite at t = 5.5010 s", "t": (m + 1) * DT}
+    out = compute_metrics(active, head(whole, m), 0.04, np.zeros(4), WARMUP, fault)
+    assert out["Jc"] == pytest.approx(0.5, rel=1e-12) and out["Ja"] == pytest.approx(0.5, rel=1e-12)
+    assert out["window_s"] == [WARMUP, fault["t"]] and out["reference_fault"] == fault
+    assert out["metrics"]["passive_rms_body_acc_m_s2"] == pytest.approx(1.0 / math.sqrt(2.0), rel=1e-12)
+    assert out["metrics"]["passive_wk_rms_m_s2"] == pytest.approx(wk_rms(whole.heave_acc[:m], 1.0 / DT, skip_s=WARMUP))
+    # the active car's own metrics stay over its whole run, as without the fault
+    assert out["metrics"] == {**compute_metrics(active, whole, 0.04, np.zeros(4), WARMUP)["metrics"],
+                              **{k: v for k, v in out["metrics"].items() if k.startswith("passive_")}}
+    assert out["metrics"]["rms_body_acc_m_s2"] == pytest.approx(math.sqrt((0.25 * 5.0 + 25.0 * 5.0) / 10.0) / math.sqrt(2.0))
+    # a fault within the warm-up leaves no window: null scores, plain JSON (no NaN)
+    early = {"message": "body: state heave is not finite at t = 0.3000 s", "t": 0.3}
+    out = compute_metrics(active, head(whole, 299), 0.04, np.zeros(4), WARMUP, early)
+    assert out["Jc"] is None and out["Ja"] is None and out["window_s"] is None and out["reference_fault"] == early
+    assert [out["metrics"][k] for k in METRIC_DOCS if k.startswith("passive_")] == [None, None, None]
+    assert json.loads(json.dumps(out, allow_nan=False)) == out
+    assert compute_metrics(active, None, 0.04, np.zeros(4), WARMUP, {**early, "t": DT})["Jc"] is None
+    with pytest.raises(ValueError, match="fewer samples"):
+        compute_metrics(active, whole, 0.04, np.zeros(4), WARMUP, fault)
 
 
 def test_wk_is_null_at_a_rate_that_cannot_carry_its_band_and_the_rest_is_computed():

@@ -13,13 +13,14 @@ import pytest
 
 pytest.importorskip("rclpy")
 
-from support import alive, preset_config  # noqa: E402
+from support import BUMP_ROAD, PASSIVE_ONLY, alive, preset_config  # noqa: E402
 from suspension_bag import message_class  # noqa: E402
 from suspension_config.scenario import scenario_road  # noqa: E402
 from suspension_ros import topics as T  # noqa: E402
 from suspension_ros.launch import graph_env, graph_plan, launch  # noqa: E402
+from suspension_sil.commands.report import offline_report  # noqa: E402
 from suspension_sil.report import build_report  # noqa: E402
-from suspension_sil.simulate import evaluate, run  # noqa: E402
+from suspension_sil.simulate import evaluate, run, run_passive  # noqa: E402
 
 DURATION = 1.0
 CONTROLLER = "sliding"
@@ -203,3 +204,29 @@ def test_real_time_paces_to_the_wall_clock_and_reports_its_timing(tmp_path_facto
     assert report["faults"] == []   # tick 0 waited for its commands: no corner starts passive
     from suspension_bag import read_raw
     assert all(m.log_time_ns == m.publish_time_ns > 1.6e18 for m in read_raw(rt["out"] / "run.mcap"))  # wall
+
+
+def test_a_passive_twin_that_faults_ends_the_comparison_not_the_run(tmp_path_factory, ros_domain):
+    # the overlay reaches the passive plant alone (its own -p), as support.PASSIVE_ONLY's batch twin
+    overlay = [("/passive/plant", [a for s in PASSIVE_ONLY for a in ("-p", s.replace("=", ":=", 1))])]
+    got = _graph_run(tmp_path_factory, ros_domain(), False, sets=BUMP_ROAD, extra=overlay)
+    assert not got["launched"]["dead"]
+    config = _config(*BUMP_ROAD)
+    road = scenario_road(config, DURATION)[None]
+    active = run(config, CONTROLLER, road)
+    passive, fault = run_passive(_config(*BUMP_ROAD, *PASSIVE_ONLY), road, active.start)
+    expected = evaluate(config, active, passive, reference_fault=fault)
+    for report in (got["report"], offline_report(got["out"] / "run.mcap")):
+        assert report["reference_fault"] == fault                       # message and time, as the batch twin's
+        assert report["window_s"] == [0.5, fault["t"]]
+        assert math.isclose(report["Jc"], expected["Jc"], rel_tol=1e-9)
+        assert math.isclose(report["Ja"], expected["Ja"], rel_tol=1e-9)
+        for key, value in expected["metrics"].items():
+            assert _close(report["metrics"][key], value), key
+        assert report["node_status"]["/passive/plant"]["level"] == 2
+    # the active run went to its end, nothing dropped; the twin published up to its fault only
+    topics = got["report"]["topics"]
+    assert all(entry["expected"] == entry["recorded"] for entry in topics.values()), topics
+    n = round(DURATION * config.shared["control_rate_hz"])
+    assert topics["/body/accel"]["recorded"] == n + 1
+    assert topics["/passive/body/accel"]["recorded"] == round(fault["t"] * 1000)   # ticks 0..t_f - dt

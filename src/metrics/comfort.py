@@ -8,12 +8,17 @@ at t_i = i dt >= warmup are kept), where the run settles from its closed-loop eq
 per-corner counters (lift-off, bump stop, valve saturation, cavitation) are taken as the plant counted them,
 over the whole run.
 
+A passive twin that reached an impossible state at t_f (its PlantFault) is a reference that ends
+there, not the end of the run: Jc, Ja and the passive_* metrics are over the window where both
+runs are valid, after the warm-up and before t_f (`window_s`), null if that window is empty; the
+active car's own metrics stay over its whole run.
+
 Traces are held in `Trace`, one per run, sampled at the control period dt. Per-corner arrays have
 shape (n, 4), corners in the order `suspension_plant.corners.CORNERS` = (fr, fl, rl, rr).
 """
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -24,8 +29,13 @@ from .iso2631 import F2_HZ, wk_filter
 DEFAULT_WARMUP_S = 0.5
 
 SCORE_DOCS = {
-    "Jc": ("-", "heave comfort index RMS(z_s'')/RMS(z_s''*), eq. 30; < 1 beats passive"),
-    "Ja": ("-", "angular comfort index RMS(a'')/RMS(a''*), a'' = sqrt(theta''^2 + phi''^2), eq. 30"),
+    "Jc": ("-", "heave comfort index RMS(z_s'')/RMS(z_s''*), eq. 30, over `window_s`; < 1 beats passive; "
+           "null if the window is empty"),
+    "Ja": ("-", "angular comfort index RMS(a'')/RMS(a''*), a'' = sqrt(theta''^2 + phi''^2), eq. 30, over `window_s`"),
+    "window_s": ("s", "[t0, t1] the comparisons with passive are over: the warm-up's end to the end of the run, or "
+                 "to the passive twin's fault time t_f; null if the twin faulted within the warm-up"),
+    "reference_fault": ("-", "null, or {message, t} of the passive twin's impossible state at t = t_f [s] "
+                        "(the active run went on to its end)"),
 }
 
 # key -> (unit, meaning). The order is the order of `compute_metrics()["metrics"]`.
@@ -36,9 +46,9 @@ METRIC_DOCS = {
     "rms_pitch_acc_rad_s2": ("rad/s^2", "RMS pitch acceleration phi''"),
     "wk_rms_m_s2": ("m/s^2", "ISO 2631-1 Wk-weighted RMS of z_s'' (body centre of mass, no seat); null at a "
                     "sample rate of 200 Hz or less (the Wk band reaches 100 Hz)"),
-    "passive_rms_body_acc_m_s2": ("m/s^2", "RMS z_s''* of the passive run"),
-    "passive_rms_angular_acc_rad_s2": ("rad/s^2", "RMS a''* of the passive run"),
-    "passive_wk_rms_m_s2": ("m/s^2", "Wk-weighted RMS of z_s''* of the passive run"),
+    "passive_rms_body_acc_m_s2": ("m/s^2", "RMS z_s''* of the passive run, over `window_s` (null if empty)"),
+    "passive_rms_angular_acc_rad_s2": ("rad/s^2", "RMS a''* of the passive run, over `window_s`"),
+    "passive_wk_rms_m_s2": ("m/s^2", "Wk-weighted RMS of z_s''* of the passive run, over `window_s`"),
     "rms_dyn_tyre_load_N": ("N", "per corner: RMS of F_t - static tyre load"),
     "max_dyn_tyre_load_N": ("N", "per corner: max |F_t - static tyre load| (lift-off gives the static load)"),
     "stroke_usage_rms": ("-", "per corner: RMS of |s_c| / s_c,max"),
@@ -188,28 +198,50 @@ def _per_corner(values):
     return [float(v) for v in values]
 
 
-def compute_metrics(active, passive, stroke_max, static_tyre_load, warmup=DEFAULT_WARMUP_S):
+#: the sampled fields of a `Trace` (the rest are whole-run counters)
+SAMPLED = ("heave_acc", "roll_acc", "pitch_acc", "stroke", "tyre_force", "cylinder_pressure", "valve_flow")
+
+
+def head(trace, m):
+    """The first m samples of `trace` (its whole-run counters as they are)."""
+    return replace(trace, **{f: getattr(trace, f)[:m] for f in SAMPLED})
+
+
+def compute_metrics(active, passive, stroke_max, static_tyre_load, warmup=DEFAULT_WARMUP_S, reference_fault=None):
     """Every metric of one run against its passive twin.
 
     Parameters
     ----------
     active, passive : Trace
-        The run and the passive run (u = 0) on the same road, equal dt and length.
+        The run and the passive run (u = 0) on the same road, equal dt and length; or, with
+        `reference_fault`, `passive` holds the twin's samples before its fault only (fewer than
+        `active`'s; None if none).
     stroke_max : float or (4,)
         Stroke limit s_c,max [m].
     static_tyre_load : (4,)
         Static tyre force per corner [N] (the equilibrium F_t).
     warmup : float
         Initial window [s] left out of every RMS, mean and max.
+    reference_fault : None or {"message": str, "t": float}
+        The passive twin's impossible state at t [s]: the comparisons with passive end there.
 
     Returns
     -------
     dict
-        {"Jc": float, "Ja": float, "metrics": {key: float | list}}, keys and units in
-        METRIC_DOCS, per-corner lists in the order fr, fl, rl, rr; plain Python values.
+        {"Jc", "Ja", "window_s", "reference_fault", "metrics": {key: float | list}}, keys and
+        units in SCORE_DOCS and METRIC_DOCS, per-corner lists in the order fr, fl, rl, rr; plain
+        Python values; Jc, Ja, window_s and the passive_* metrics None if the window is empty.
     """
-    _check_pair(active, passive)
     dt = active.dt
+    n = active.n_samples
+    if reference_fault is None:
+        _check_pair(active, passive)
+        end, t_end = n, n * dt
+    else:
+        end, t_end = (0 if passive is None else passive.n_samples), float(reference_fault["t"])
+        if end >= n or not math.isfinite(t_end):
+            raise ValueError(f"a passive twin that faulted at t = {t_end} s has fewer samples than the run "
+                             f"({end} of {n})")
     stroke_max = np.broadcast_to(np.asarray(stroke_max, dtype=float), (N_CORNERS,))
     if not np.all(stroke_max > 0.0):
         raise ValueError(f"stroke_max must be positive, got {stroke_max}")
@@ -217,7 +249,9 @@ def compute_metrics(active, passive, stroke_max, static_tyre_load, warmup=DEFAUL
     if static_tyre_load.shape != (N_CORNERS,):
         raise ValueError(f"static_tyre_load must have shape ({N_CORNERS},), got {static_tyre_load.shape}")
 
-    start = _start_index(active.n_samples, dt, warmup)
+    start = _start_index(n, dt, warmup)
+    compared = end > start  # a window where both runs are valid
+    both = head(active, end) if compared and end < n else active  # the active samples compared
     dyn_load = active.tyre_force[start:] - static_tyre_load
     usage = np.abs(active.stroke[start:]) / stroke_max
     power = active.cylinder_pressure[start:] * active.valve_flow[start:]
@@ -228,9 +262,9 @@ def compute_metrics(active, passive, stroke_max, static_tyre_load, warmup=DEFAUL
         "rms_roll_acc_rad_s2": float(rms(active.roll_acc, dt, warmup)),
         "rms_pitch_acc_rad_s2": float(rms(active.pitch_acc, dt, warmup)),
         "wk_rms_m_s2": _weighted_rms(active, warmup),
-        "passive_rms_body_acc_m_s2": float(rms(passive.heave_acc, dt, warmup)),
-        "passive_rms_angular_acc_rad_s2": float(rms(passive.angular_acc, dt, warmup)),
-        "passive_wk_rms_m_s2": _weighted_rms(passive, warmup),
+        "passive_rms_body_acc_m_s2": float(rms(passive.heave_acc, dt, warmup)) if compared else None,
+        "passive_rms_angular_acc_rad_s2": float(rms(passive.angular_acc, dt, warmup)) if compared else None,
+        "passive_wk_rms_m_s2": _weighted_rms(passive, warmup) if compared else None,
         "rms_dyn_tyre_load_N": _per_corner(np.sqrt(np.mean(dyn_load ** 2, axis=0))),
         "max_dyn_tyre_load_N": _per_corner(np.max(np.abs(dyn_load), axis=0)),
         "stroke_usage_rms": _per_corner(np.sqrt(np.mean(usage ** 2, axis=0))),
@@ -244,7 +278,10 @@ def compute_metrics(active, passive, stroke_max, static_tyre_load, warmup=DEFAUL
         "duration_s": float(active.n_samples * dt),
         "warmup_s": float(warmup),
     }
-    return {"Jc": jc(active, passive, warmup), "Ja": ja(active, passive, warmup), "metrics": metrics}
+    if not compared:
+        return {"Jc": None, "Ja": None, "window_s": None, "reference_fault": reference_fault, "metrics": metrics}
+    return {"Jc": jc(both, passive, warmup), "Ja": ja(both, passive, warmup), "window_s": [float(warmup), t_end],
+            "reference_fault": reference_fault, "metrics": metrics}
 
 
 def metric_table_markdown():
@@ -257,5 +294,5 @@ def metric_table_markdown():
     return "\n".join(rows)
 
 
-__all__ = ["DEFAULT_WARMUP_S", "METRIC_DOCS", "SCORE_DOCS", "Trace", "compute_metrics",
+__all__ = ["DEFAULT_WARMUP_S", "METRIC_DOCS", "SAMPLED", "SCORE_DOCS", "Trace", "compute_metrics", "head",
            "ja", "jc", "metric_table_markdown", "rms"]

@@ -243,7 +243,12 @@ def advance(x, static_force, command, road0, road1, p, period, substeps, y, coun
 
 
 class PlantFault(RuntimeError):
-    """The plant reached a physically impossible state; the message names corner, variable, time."""
+    """The plant reached a physically impossible state; the message names corner, variable, time,
+    and `time` [s] is that time as a number (the state at it is the impossible one)."""
+
+    def __init__(self, message, time=None):  # None: unpickled (args hold the message only)
+        super().__init__(message)
+        self.time = time
 
 
 def describe_fault(code, time):
@@ -281,7 +286,7 @@ class Plant:
         self.status = np.array([_check(x) for x in self.state], dtype=np.int64)
         if self.status.max() != OK:
             bad = int(np.flatnonzero(self.status != OK)[0])
-            raise PlantFault(f"scenario {bad}: initial " + describe_fault(int(self.status[bad]), 0.0))
+            raise PlantFault(f"scenario {bad}: initial " + describe_fault(int(self.status[bad]), 0.0), 0.0)
         self._work = np.empty(WORK_SIZE)
         zero = np.zeros(N_CORNERS)
         for b in range(batch):
@@ -302,7 +307,8 @@ class Plant:
         if advance(self.state, self.static_force, command, self.road, road_next, self.params,
                    self.period, self.substeps, self.outputs, self.counters, self.status, self._work):
             bad = int(np.flatnonzero(self.status != OK)[0])
-            raise PlantFault(f"scenario {bad}: " + describe_fault(int(self.status[bad]), self.time + self.period))
+            time = self.time + self.period
+            raise PlantFault(f"scenario {bad}: " + describe_fault(int(self.status[bad]), time), time)
         self.road[:] = road_next
         self.ticks += 1
         return self.outputs

@@ -2,7 +2,9 @@
 
 Flow control (lockstep, `Acknowledgements`): /metrics/ack (std_msgs/Header) carries the stamp of
 the last tick that has been recorded on every plant and road topic; the plant does not run more
-than `recorder_lag` ticks ahead of it, so no queue overflows and nothing is dropped.
+than `recorder_lag` ticks ahead of it, so no queue overflows and nothing is dropped. A passive
+twin that reached an impossible state (its status's `plant_fault`) publishes no more: its topic is
+no longer waited for from that status on, never on a timeout.
 
 Live metrics (`LiveComfort`): Jc and Ja so far from /body/accel and /passive/body/accel.
 
@@ -38,10 +40,20 @@ class Acknowledgements:
         self.last = dict.fromkeys(topics, -1)
         self.every = every
         self.sent = -1
+        self.ended = set()  # topics whose publisher said it sends no more
 
     def tick(self):
-        """The last tick recorded on every topic (-1: none yet)."""
-        return min(self.last.values()) if self.last else -1
+        """The last tick recorded on every topic still sending (-1: none yet)."""
+        waited = [k for topic, k in self.last.items() if topic not in self.ended]
+        return min(waited) if waited else -1
+
+    def end(self, topic):
+        """`topic`'s publisher said it sends no more (the passive twin's PlantFault): it is no
+        longer waited for. True the first time (an acknowledgement may be due now)."""
+        if topic not in self.last or topic in self.ended:
+            return False
+        self.ended.add(topic)
+        return True
 
     def recorded(self, topic, k):
         """Tick k of `topic` is in the bag; True if an acknowledgement is due now."""

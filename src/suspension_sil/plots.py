@@ -45,10 +45,14 @@ class RunTraces:
     @classmethod
     def of_batch(cls, active, passive, config, result=None, b=0):
         """Scenario b of a batch run (`simulate.RunResult`) and its passive twin; `result` the
-        {"Jc", "Ja"} of `simulate.evaluate`."""
+        {"Jc", "Ja"} of `simulate.evaluate`. A passive twin cut short by its fault is NaN after it,
+        as a recorded run's missing ticks are."""
         body = lambda run: np.stack([run.traces[f"{name}_acc"][b] for name, *_ in BODY_ACC], axis=1)  # noqa: E731
         p = P.pack(config.shared)
-        return cls(active.controller, active.dt, body(active), body(passive), active.traces["stroke"][b],
+        acc = body(active)
+        reference = np.full_like(acc, np.nan)
+        reference[:passive.traces["heave_acc"].shape[1]] = body(passive)
+        return cls(active.controller, active.dt, acc, reference, active.traces["stroke"][b],
                    active.traces["strut_force"][b], active.traces["valve_flow"][b], p[P.STROKE_MAX], p[P.MAX_FLOW],
                    *((result["Jc"], result["Ja"]) if result else ()))
 
@@ -99,7 +103,10 @@ def draw_run(run, title):
     for ts, name in run.swaps:
         acc[0].annotate(f"→ {name}", (ts, 1.0), xycoords=("data", "axes fraction"), va="top", fontsize=8)
     for data, label, color in ((run.passive_acc[:, 0], "passive", "0.6"), (run.acc[:, 0], run.controller, None)):
-        f, pxx = welch(data, fs=1.0 / run.dt, nperseg=min(2048, n))
+        data = data[np.isfinite(data)]  # a passive twin that faulted: its samples before the fault
+        if data.size < 2:
+            continue
+        f, pxx = welch(data, fs=1.0 / run.dt, nperseg=min(2048, data.size))
         psd.loglog(f[1:], pxx[1:], lw=0.8, label=label, color=color)
     psd.set(title="PSD of heave acceleration", xlabel="f [Hz]", ylabel="[(m/s²)²/Hz]")
     psd.legend(fontsize=8)

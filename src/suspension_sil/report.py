@@ -7,7 +7,7 @@ import json
 
 import numpy as np
 
-from metrics.comfort import Trace, compute_metrics
+from metrics.comfort import SAMPLED, Trace, compute_metrics
 from suspension_bag import bag_info, read_messages, read_metadata, write_file
 from suspension_plant import parameters as P
 from suspension_plant.corners import CORNERS
@@ -16,6 +16,7 @@ from suspension_ros import topics as T
 from .plots import BODY_ACC, RunTraces, run_figure
 
 PASSIVE_ACCEL = T.absolute(T.PASSIVE_NS, T.BODY_ACCEL)
+PASSIVE_PLANT = f"{T.PASSIVE_NS}/plant"
 
 
 class ReportError(RuntimeError):
@@ -65,12 +66,14 @@ def read_swaps(bag):
     return sorted(events, key=lambda e: e["tick"])
 
 
-def _finite(tr, name, topic, dt):
-    bad = np.flatnonzero(~np.all(np.isfinite(tr[name][1:].reshape(tr[name].shape[0] - 1, -1)), axis=1))
+def _finite(tr, name, topic, dt, ticks=None):
+    """Ticks 1..`ticks` (default: all) of trace `name`; ReportError if one is missing."""
+    values = tr[name][1:] if ticks is None else tr[name][1:ticks + 1]
+    bad = np.flatnonzero(~np.all(np.isfinite(values.reshape(values.shape[0], -1)), axis=1))
     if bad.size:
         k = bad[0] + 1
         raise ReportError(f"{topic}: {bad.size} tick(s) missing in the bag, first at tick {k:d} (t = {k * dt:.6g} s)")
-    return tr[name][1:]
+    return values
 
 
 def build_report(bag, config, controller, mode, nodes, duration):
@@ -92,14 +95,19 @@ def build_report(bag, config, controller, mode, nodes, duration):
                    np.array(plant["bump_stop_time_s"]), np.array(plant["valve_saturated_ticks"], dtype=np.int64),
                    # a run recorded before the cavitation model finished only if it never cavitated
                    np.array(plant.get("cavitation_time_s", [0.0] * 4)))
-    pa = _finite(tr, "passive_acc", PASSIVE_ACCEL, dt)
-    zeros = np.zeros((n, 4))
-    passive = Trace(dt, pa[:, 0], pa[:, 1], pa[:, 2], zeros, zeros, zeros, zeros)
+    # a passive twin that reached an impossible state said so in its status and published nothing
+    # after: its ticks before the fault time are the reference, as `simulate.run_passive` keeps them
+    reference_fault = statuses.get(PASSIVE_PLANT, {}).get("values", {}).get("plant_fault")
+    ticks = n if reference_fault is None else int(round(reference_fault["t"] / dt)) - 1
+    pa = _finite(tr, "passive_acc", PASSIVE_ACCEL, dt, ticks)
+    zeros = np.zeros((ticks, 4))
+    passive = Trace(dt, pa[:, 0], pa[:, 1], pa[:, 2], zeros, zeros, zeros, zeros) if ticks else None
     static_tyre = np.array(plant["static_force"]) + p[P.WHEEL_MASS] * p[P.GRAVITY]
     warmup = config.nodes["metrics"]["warmup"]
-    result = compute_metrics(active, passive, p[P.STROKE_MAX], static_tyre, warmup)
+    result = compute_metrics(active, passive, p[P.STROKE_MAX], static_tyre, warmup, reference_fault)
     segments = swap_segments(active, passive, swaps, controller, n, dt, warmup,
-                             lambda a, b, w: compute_metrics(a, b, p[P.STROKE_MAX], static_tyre, w))
+                             lambda a, b, w, f: compute_metrics(a, b, p[P.STROKE_MAX], static_tyre, w, f),
+                             reference_fault)
 
     info = bag_info(bag)
     meta = read_metadata(bag).get("suspension_sil", {})
@@ -165,24 +173,26 @@ def report_title(report):
 WHOLE_RUN = ("liftoff_time_s", "bump_stop_time_s", "valve_saturated_ticks", "cavitation_time_s")
 
 
-def swap_segments(active, passive, swaps, controller, n, dt, warmup, metrics):
+def swap_segments(active, passive, swaps, controller, n, dt, warmup, metrics, reference_fault=None):
     """The metrics of each stretch between swaps: [{"controller", "start", "end", "Jc", "Ja",
     "metrics"}] ([] without swaps). A swap at tick s applies from [t_s, t_s+1] on, so its effect
-    shows from sample s (tick s + 1); the first stretch skips the warm-up, the others do not."""
+    shows from sample s (tick s + 1); the first stretch skips the warm-up, the others do not.
+    `metrics(active, passive, warmup, reference_fault)`; a passive twin cut short at its
+    `reference_fault` is compared where it is valid."""
     if not swaps:
         return []
     bounds = [0] + [min(max(e["tick"], 0), n) for e in swaps] + [n]
     names = [controller] + [e["to"] for e in swaps]
+    valid = n if reference_fault is None else 0 if passive is None else passive.n_samples
     out = []
     for (a, b), name in zip(zip(bounds, bounds[1:]), names):
         w = warmup if a == 0 else 0.0
         if (b - a) * dt <= w:
             continue
-        cut = lambda tr: Trace(dt, *(getattr(tr, f)[a:b] for f in _SAMPLED))  # noqa: E731
-        result = metrics(cut(active), cut(passive), w)
+        cut = lambda tr, end: Trace(dt, *(getattr(tr, f)[a:end] for f in SAMPLED))  # noqa: E731
+        fault = None if valid >= b else {**reference_fault, "t": reference_fault["t"] - a * dt}  # from the stretch's start
+        result = metrics(cut(active, b), cut(passive, min(valid, b)) if valid > a else None, w, fault)
         out.append({"controller": name, "start": a * dt, "end": b * dt, "Jc": result["Jc"], "Ja": result["Ja"],
                     "metrics": {k: v for k, v in result["metrics"].items() if k not in WHOLE_RUN}})
     return out
 
-
-_SAMPLED = ("heave_acc", "roll_acc", "pitch_acc", "stroke", "tyre_force", "cylinder_pressure", "valve_flow")

@@ -88,9 +88,27 @@ def run(config, controller, roads, start=None, progress=None):
     return RunResult(controller, dt, traces, plant.counters.copy(), x0, f0)
 
 
-def evaluate(config, active, passive, b=0):
-    """{"Jc", "Ja", "metrics"} of scenario b of an active run against its passive twin."""
+def run_passive(config, roads, start):
+    """The passive twin of a run on roads (B, n+1, 4) from its `start`: (RunResult,
+    reference_fault). A twin that reaches an impossible state is a reference that ends there, not
+    the end of the run: its RunResult then holds the ticks before the fault, and reference_fault
+    is {"message", "t"} (t [s] the fault time), else None. One scenario only: a batch of several
+    raises the PlantFault (run each alone, as the sweep does, so the others are not cut short)."""
+    try:
+        return run(config, "passive", roads, start=start), None
+    except PlantFault as fault:
+        if np.shape(roads)[0] != 1 or getattr(fault, "partial", None) is None:
+            raise
+        # "scenario 0: " says nothing of a batch of one
+        return fault.partial, {"message": str(fault).partition(": ")[2], "t": fault.time}
+
+
+def evaluate(config, active, passive, b=0, reference_fault=None):
+    """{"Jc", "Ja", "window_s", "reference_fault", "metrics"} of scenario b of an active run
+    against its passive twin (from `run_passive`: cut short at its `reference_fault`)."""
     p = P.pack(config.shared)
     static_tyre = active.static_force[b] + p[P.WHEEL_MASS] * p[P.GRAVITY]
-    return compute_metrics(active.trace(b), passive.trace(b), p[P.STROKE_MAX], static_tyre,
-                           config.nodes["metrics"]["warmup"])
+    reference = passive.trace(b) if passive.traces["heave_acc"].shape[1] else None
+    return compute_metrics(active.trace(b), reference, p[P.STROKE_MAX], static_tyre,
+                           config.nodes["metrics"]["warmup"], reference_fault)
+

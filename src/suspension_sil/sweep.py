@@ -19,7 +19,7 @@ from suspension_controller.closed_loop import NoEquilibrium, check_controllers
 from suspension_plant.corners import CORNERS
 from suspension_plant.plant import PlantFault
 
-from .simulate import evaluate, run
+from .simulate import evaluate, run, run_passive
 
 
 @dataclass(frozen=True)
@@ -72,15 +72,17 @@ class SweepResult:
 
     def summary(self, controller):
         """Means over seeds and per-seed arrays (seeds, values) of Jc and Ja for one controller;
-        NaN where a run reached an impossible state (its row says which)."""
+        NaN where a run reached an impossible state (its row says which), or its passive twin did
+        within the warm-up (over the window before the twin's fault if after)."""
         def grid(key):
             return np.array([[_number(self._row(controller, v, s)[key]) for v in self.values] for s in self.seeds])
         jc, ja = grid("Jc"), grid("Ja")
         return jc.mean(axis=0), ja.mean(axis=0), jc, ja
 
-    def faults(self, controller):
-        """[(value, seed, message)] of the runs that reached an impossible state."""
-        return [(r["value"], r["seed"], r["fault"]) for r in self.rows if r["controller"] == controller and r["fault"]]
+    def faults(self, controller, key="fault"):
+        """[(value, seed, message)] of the runs that reached an impossible state (key
+        "reference_fault": whose passive twin did, the run going on)."""
+        return [(r["value"], r["seed"], r[key]) for r in self.rows if r["controller"] == controller and r.get(key)]
 
     def _row(self, controller, value, seed):
         for r in self.rows:
@@ -180,13 +182,17 @@ def _point(config, controller, value, seeds, roads):
 
 def _rows(config, controller, value, seeds, roads):
     active = run(config, controller, roads)
-    passive = run(config, "passive", roads, start=active.start)
-    return [_row(controller, value, seed, evaluate(config, active, passive, b)) for b, seed in enumerate(seeds)]
+    passive, reference_fault = run_passive(config, roads, active.start)  # a fault of a batch of seeds: each alone
+    return [_row(controller, value, seed, evaluate(config, active, passive, b, reference_fault))
+            for b, seed in enumerate(seeds)]
 
 
 def _row(controller, value, seed, result):
     m = result["metrics"]
+    window = result["window_s"] or (None, None)
     row = {"controller": controller, "value": value, "seed": seed, "Jc": result["Jc"], "Ja": result["Ja"], "fault": "",
+           "reference_fault": (result["reference_fault"] or {}).get("message", ""),
+           "window_start_s": window[0], "window_end_s": window[1],
            "rms_body_acc_m_s2": m["rms_body_acc_m_s2"], "passive_rms_body_acc_m_s2": m["passive_rms_body_acc_m_s2"],
            "wk_rms_m_s2": m["wk_rms_m_s2"], "mean_abs_hydraulic_power_W": m["mean_abs_hydraulic_power_W"]}
     for key in ("stroke_usage_max", "rms_dyn_tyre_load_N", "liftoff_time_s", "bump_stop_time_s",
@@ -232,7 +238,8 @@ def report(result):
         jc, ja, jc_s, ja_s = result.summary(controller)
         entry = {result.axis.name: [float(v) for v in result.values], "Jc": _json(jc), "Ja": _json(ja),
                  "Jc_seeds": _json(jc_s), "Ja_seeds": _json(ja_s),
-                 "faults": [{"value": float(v), "seed": s, "message": msg} for v, s, msg in result.faults(controller)]}
+                 **{name: [{"value": float(v), "seed": s, "message": msg} for v, s, msg in result.faults(controller, key)]
+                    for name, key in (("faults", "fault"), ("reference_faults", "reference_fault"))}}
         if result.axis.name == "power":
             span, decades = beats_passive(result.values, jc, ja)
             entry["beats_passive"] = span

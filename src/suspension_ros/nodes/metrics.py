@@ -38,6 +38,7 @@ from suspension_ros.recording import Acknowledgements, LiveComfort, RunEnd, ackn
 
 #: how often [s] the recorder looks for controller sets that joined the running graph
 SET_SCAN_S = 0.5
+PASSIVE_PLANT, PASSIVE_ACCEL = f"{T.PASSIVE_NS}/plant", T.absolute(T.PASSIVE_NS, T.BODY_ACCEL)
 JOINT_STATE = "sensor_msgs/msg/JointState"
 
 
@@ -70,7 +71,7 @@ class Metrics(GraphNode):
         table = T.topics(self.graph)
         self.view = LiveView(self.param("live"), [(t.name, t.type) for t in table]) if self.param("live") else None
         self.acks = Acknowledgements(acknowledged_topics(table), self.param("ack_every"))
-        self.comfort = LiveComfort("/body/accel", T.absolute(T.PASSIVE_NS, T.BODY_ACCEL), n, self.dt,
+        self.comfort = LiveComfort("/body/accel", PASSIVE_ACCEL, n, self.dt,
                                    self.config.nodes["metrics"]["warmup"])
         self.end = RunEnd([g for g in self.graph if g != "/metrics"])
         self.watch_lost(self.on_lost)
@@ -143,7 +144,11 @@ class Metrics(GraphNode):
                     self.comfort.add(topic, k, T.accel_core(deserialize_message(data, AccelStamped)))
             elif diag:
                 for st in deserialize_message(data, DiagnosticArray).status:
-                    self.end.status(st.name, T.diagnostic_status(st), time.monotonic())
+                    status = T.diagnostic_status(st)
+                    self.end.status(st.name, status, time.monotonic())
+                    # the evidence that the passive twin sends no more: lockstep stops waiting for it
+                    if st.name == PASSIVE_PLANT and "plant_fault" in status[2] and self.acks.end(PASSIVE_ACCEL):
+                        self.send_ack()
 
         return callback
 

@@ -9,6 +9,9 @@ The controller sets are those of the `graph` parameter and those that join while
 (`discover_sets`); a node lost (/lost_nodes, from the launcher) is no longer waited for.
 Passive twin (`passive: true`, namespace /passive): valves closed, the same initial state (the
 closed-loop equilibrium of `controller` on road sample 0), follows /clock, publishes body/accel.
+Its PlantFault is the reference's end, not the run's: it says so on /diagnostics (`plant_fault`
+{message, t}, level error; the recorder stops waiting for its body/accel on that evidence),
+publishes no more outputs and follows /clock to the end of the run.
 """
 
 import sys
@@ -49,6 +52,7 @@ class PlantNode(GraphNode):
     SECTION = "plant"
     gate = selector = None  # the passive twin has no selector
     plant = None            # until road sample 0
+    plant_fault = None      # the passive twin's impossible state: {"message", "t"}
 
     def extra_parameters(self, config):
         return (
@@ -253,12 +257,23 @@ class PlantNode(GraphNode):
     def _step(self, now):
         commands, road = self.gate.take(now)
         self._say(commands)
-        try:
-            self.plant.step(np.array([commands.u]), road[None])
-        except PlantFault as exc:
-            self.fail(f"{self.get_fully_qualified_name()}: {exc}")
+        if self.plant_fault is None:
+            try:
+                self.plant.step(np.array([commands.u]), road[None])
+            except PlantFault as exc:
+                if not self.is_passive:
+                    self.fail(f"{self.get_fully_qualified_name()}: {exc}")
+                self._reference_lost(exc)
         self._say_refusals(self.gate.stepped(time.monotonic()))
-        self.publish_outputs()
+        if self.plant_fault is None:
+            self.publish_outputs()
+
+    def _reference_lost(self, exc):
+        """The passive twin reached an impossible state: the run goes on without its outputs."""
+        self.plant_fault = {"message": str(exc).partition(": ")[2], "t": exc.time}  # "scenario 0: " says nothing here
+        self.get_logger().error(f"{self.get_fully_qualified_name()}: {self.plant_fault['message']}; the passive twin "
+                                "publishes no more, the active run goes on (comparisons end here)")
+        self.publish_diagnostics()
 
     def _say(self, commands):
         event = commands.swap
@@ -320,6 +335,9 @@ class PlantNode(GraphNode):
         if self.selector is not None:
             values.update(lost_nodes=self.lost)
         message = "; ".join(["finished" if self.finished else f"t = {k * dt:.3f} s"] + open_faults)
+        if self.plant_fault is not None:
+            values.update(plant_fault=self.plant_fault)
+            return 2, f"{message}; plant fault: {self.plant_fault['message']}", values
         return (1 if open_faults else 0), message, values
 
 

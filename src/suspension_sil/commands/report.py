@@ -64,7 +64,7 @@ def offline_report(path):
 
 def main(args):
     from ..report import ReportError, write_report
-    from .simulate import summary
+    from .simulate import reference_warning, summary
     bag = Path(args.file)
     out = Path(args.out or (bag if bag.is_dir() else bag.parent) / "offline_report")
     check_outputs(out, WRITES, [bag], args.force)  # before the work of reading the bag
@@ -76,6 +76,9 @@ def main(args):
     # created after the bag is read: a folder beside a file that is no run's bag would be litter
     out = out_dir(out, WRITES, [bag], args.force)
     report = write_report(report, out, args.force)
+    warning = reference_warning(report)
+    if warning:
+        print(warning, file=sys.stderr)
     if args.json:
         print_json(report)
         return OK

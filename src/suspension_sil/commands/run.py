@@ -101,7 +101,7 @@ def main(args):
 
     from ..progress import RunProgress
     from ..report import ReportError, build_report, write_report
-    from .simulate import summary
+    from .simulate import reference_warning, summary
 
     config = scenario_config(args)
     standby = args.standby + [name for _, name in args.swap_at]
@@ -168,6 +168,9 @@ def main(args):
     if args.live:
         report["live_view"] = json.loads(read_metadata(out / "run.mcap")["suspension_sil"]["live_view"])
     report = write_report(report, out, args.force)
+    warning = reference_warning(report)
+    if warning:
+        print(warning, file=sys.stderr)
     for r in report["swap_refusals"]:
         print(f"suspension-sil run: the swap to {r['to']} at t = {r['t']:g} s was refused: {r['reason']}",
               file=sys.stderr)

@@ -1,6 +1,7 @@
 """`suspension-sil simulate`: one closed-loop batch run against its passive twin."""
 
 import json
+import sys
 
 from suspension_bag import write_file
 from suspension_config.scenario import add_scenario_arguments, scenario_config, scenario_inputs, scenario_road
@@ -9,7 +10,7 @@ from suspension_plant.plant import PlantFault
 
 from ..cli import add_force_option, out_dir, print_json
 from ..plots import RunTraces, run_figure
-from ..simulate import evaluate, run
+from ..simulate import evaluate, run, run_passive
 
 
 def add_parser(sub):
@@ -33,12 +34,15 @@ def main(args):
                 "seed": args.seed, "duration_s": args.duration}
     try:
         active = run(config, args.controller, road)
-        passive = run(config, "passive", road, start=active.start)
+        passive, reference_fault = run_passive(config, road, active.start)
     except PlantFault as fault:
         # keep what ran: the traces up to the fault, plotted, and the reason
         _keep_partial(fault, config, road, out, title, scenario, args.force)
         raise
-    result = {**scenario, **evaluate(config, active, passive)}
+    result = {**scenario, **evaluate(config, active, passive, reference_fault=reference_fault)}
+    warning = reference_warning(result)
+    if warning:
+        print(warning, file=sys.stderr)
     run_figure(RunTraces.of_batch(active, passive, config, result), out / "simulate.png", title, args.force)
     write_file(out / "result.json", json.dumps(result, indent=2) + "\n", args.force)
     if args.json:
@@ -53,9 +57,9 @@ def summary(result):
     m = result["metrics"]
     lines = [f"{result['controller']} on {result['preset']} preset, {result['road']} road, P = {result['power']:g}, "
              f"seed {result['seed']}, {result['duration_s']:g} s",
-             f"  Jc = {result['Jc']:.4f}   Ja = {result['Ja']:.4f}   (passive = 1)",
-             f"  RMS body acc {m['rms_body_acc_m_s2']:.4g} m/s² (passive {m['passive_rms_body_acc_m_s2']:.4g}), "
-             + (f"Wk {m['wk_rms_m_s2']:.4g} m/s² (passive {m['passive_wk_rms_m_s2']:.4g})" if m["wk_rms_m_s2"] is not None
+             _scores(result),
+             f"  RMS body acc {m['rms_body_acc_m_s2']:.4g} m/s² (passive {_g(m['passive_rms_body_acc_m_s2'])}), "
+             + (f"Wk {m['wk_rms_m_s2']:.4g} m/s² (passive {_g(m['passive_wk_rms_m_s2'])})" if m["wk_rms_m_s2"] is not None
               else "Wk n/a (needs a control rate above 200 Hz)"),
              "  stroke usage max " + " ".join(f"{v:.2f}" for v in m["stroke_usage_max"])
              + "   RMS dyn tyre load [N] " + " ".join(f"{v:.0f}" for v in m["rms_dyn_tyre_load_N"]),
@@ -67,12 +71,39 @@ def summary(result):
     return "\n".join(lines)
 
 
+def _scores(result):
+    if result.get("reference_fault") is None:
+        return f"  Jc = {result['Jc']:.4f}   Ja = {result['Ja']:.4f}   (passive = 1)"
+    fault, window = result["reference_fault"], result["window_s"]
+    said = f"the passive twin faulted at t = {fault['t']:.4f} s: {fault['message']}"
+    if window is None:
+        return f"  Jc, Ja: none ({said}, within the warm-up)"
+    return (f"  Jc = {result['Jc']:.4f}   Ja = {result['Ja']:.4f}   (passive = 1) over {window[0]:g}-{window[1]:g} s "
+            f"only ({said})")
+
+
+def _g(value):
+    return "n/a" if value is None else f"{value:.4g}"
+
+
 def _keep_partial(fault, config, road, out, title, scenario, overwrite):
     partial = getattr(fault, "partial", None)  # none when the plant refuses its very first state
     ticks = 0 if partial is None else partial.traces["heave_acc"].shape[1]
     if ticks > 1:
-        reference = partial if partial.controller == "passive" else run(config, "passive", road[:, :ticks + 1],
-                                                                          start=partial.start)
+        reference = partial if partial.controller == "passive" else run_passive(config, road[:, :ticks + 1],
+                                                                                  partial.start)[0]
         run_figure(RunTraces.of_batch(partial, reference, config), out / "simulate.png",
                    f"{title} (stopped at t = {ticks * partial.dt:.3f} s)", overwrite)
     write_file(out / "result.json", json.dumps({**scenario, "fault": str(fault)}, indent=2) + "\n", overwrite)
+
+
+def reference_warning(result):
+    """The line that says a result's passive twin faulted and what the comparisons are over, or None."""
+    fault = result.get("reference_fault")
+    if not fault:
+        return None
+    window = result["window_s"]
+    over = (f"Jc, Ja and the passive metrics are over {window[0]:g}-{window[1]:g} s only" if window else
+            f"it is within the {result['metrics']['warmup_s']:g} s warm-up: no window to compare, Jc and Ja are null")
+    return (f"warning: the passive twin (the reference) reached an impossible state at t = {fault['t']:.4f} s "
+            f"({fault['message']}); the run went on to its end; {over}")

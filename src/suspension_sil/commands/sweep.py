@@ -3,6 +3,7 @@ figures 3 and 4) or over a robustness axis at a fixed power."""
 
 import csv
 import json
+import sys
 
 import numpy as np
 
@@ -81,6 +82,11 @@ def main(args):
                      f"{key}: body {name} acceleration against passive, {args.preset} preset"
                      + ("" if args.axis == "power" else f", P = {args.fixed_power:g}"), logx=axis.log,
                      overwrite=args.force)
+    for c, d in data["controllers"].items():
+        for fault in d["reference_faults"]:
+            print(f"warning: {c}, {args.axis} = {fault['value']:g}, seed {fault['seed']}: the passive twin reached an "
+                  f"impossible state ({fault['message']}); Jc and Ja are over the window before it (sweep.csv: "
+                  "window_start_s, window_end_s)", file=sys.stderr)
     if args.json:
         print_json(data)
     else:
