@@ -11,7 +11,7 @@ from suspension_plant import parameters as P
 from suspension_plant.plant import Plant
 from suspension_ros.command_selector import CLOSED, CommandSelector
 from suspension_ros.lockstep import Lockstep
-from suspension_ros.plant_run import FINISHED, Applied, Outputs, PlantRun
+from suspension_ros.plant_run import FINISHED, Applied, Outputs, PlantRun, ReferenceLost
 
 DT, SUBSTEPS = 1e-3, 3
 ROAD = np.array([[0.0, 0.0, 0.0, 0.0], [1e-3, 0.0, -1e-3, 2e-3], [2e-3, 1e-3, 0.0, 0.0], [0.0, 3e-3, 1e-3, 0.0]])
@@ -89,3 +89,28 @@ def test_an_input_silent_past_input_timeout_is_named(config):
     _speak(run, 0, FLOWS[0])
     assert run.look(1.9, list) == (None, None)
     assert run.look(2.1, list) == ("road sample 1 (is road_generator running?)", None)
+
+
+def test_the_references_fault_ends_its_outputs_not_its_run_and_the_active_cars_fault_propagates():
+    from support import BUMP_ROAD, PASSIVE_ONLY
+    from suspension_config.scenario import scenario_road
+    from suspension_plant.plant import PlantFault
+    config = preset_config("paper", BUMP_ROAD + PASSIVE_ONLY)
+    road = scenario_road(config, 1.0)
+    n = road.shape[0] - 1
+    for reference in (True, False):
+        run = PlantRun(config, "sliding", config.nodes["plant"]["substeps"], Lockstep(n, DT, None), reference)
+        for k, heights in enumerate(road):
+            run.gate.road_sample(k, heights, 0.0)
+        run.gate.clock_at(n)
+        if not reference:
+            with pytest.raises(PlantFault, match="not finite"):
+                _events(run)
+            continue
+        events = _events(run)
+        lost = [i for i, e in enumerate(events) if isinstance(e, ReferenceLost)]
+        assert len(lost) == 1 and events[-1] == FINISHED and run.gate.k == n     # the run goes on to its end
+        assert run.fault["t"] == pytest.approx(0.839) and run.status(0.0)["plant_fault"] == run.fault
+        # tick 0's outputs and those of the 838 steps before the one that fails (to t = 0.839 s)
+        assert sum(isinstance(e, Outputs) for e in events[:lost[0]]) == round(0.839 / DT)
+        assert not any(isinstance(e, Outputs) for e in events[lost[0]:])         # and says nothing more

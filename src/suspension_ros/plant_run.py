@@ -10,7 +10,7 @@ import numpy as np
 from suspension_controller.closed_loop import closed_loop_equilibrium
 from suspension_params import BOOL, FLOAT, INT, STR, Param
 from suspension_plant import parameters as P
-from suspension_plant.plant import Plant
+from suspension_plant.plant import Plant, PlantFault
 
 from .command_selector import TickCommands
 from .lockstep import Done, Waiting
@@ -41,6 +41,14 @@ class Applied:
 
 
 @dataclass(frozen=True)
+class ReferenceLost:
+    """The passive twin reached an impossible state: fault {"message", "t"}; it steps and
+    publishes no more, the run goes on (the comparisons end at t)."""
+
+    fault: dict
+
+
+@dataclass(frozen=True)
 class Finished:
     """Tick n is stepped and nothing more is waited for."""
 
@@ -51,17 +59,21 @@ FINISHED = Finished()
 class PlantRun:
     """The run of the car of `config` from the closed-loop equilibrium of `controller` on road
     sample 0 (the passive twin too: it must start where the active car starts), `substeps` RK4
-    substeps a tick, gated by `gate` (a `Lockstep`)."""
+    substeps a tick, gated by `gate` (a `Lockstep`). reference: the passive twin, whose PlantFault
+    ends the comparison, not the run."""
 
-    def __init__(self, config, controller, substeps, gate):
+    def __init__(self, config, controller, substeps, gate, reference=False):
         self.config, self.controller, self.substeps, self.gate = config, controller, substeps, gate
+        self.reference = reference
         self.plant = None  # until road sample 0
+        self.fault = None  # the reference's impossible state: {"message", "t"}
         self._said = None  # (tick, multiple of WAIT_SAY_S) of the last wait said
 
     def ticks(self, now):
         """What happens from here, in order, until the gate waits: Outputs (tick 0's once road
-        sample 0 is there, then each stepped tick's), Applied before each step, Finished at the end.
-        now(): the steady time [s] (it moves on while the car steps). A PlantFault propagates."""
+        sample 0 is there, then each stepped tick's), Applied before each step, Finished at the end;
+        the reference's ReferenceLost once, after which it has no outputs. now(): the steady time
+        [s] (it moves on while the car steps). The active car's PlantFault propagates."""
         gate = self.gate
         while True:
             t = now()
@@ -80,8 +92,17 @@ class PlantRun:
             else:
                 commands, road = gate.take(t)
                 yield Applied(commands)
-                self.plant.step(np.array([commands.u]), road[None])
-                yield Outputs(gate.stepped(now()))
+                if self.fault is None:
+                    try:
+                        self.plant.step(np.array([commands.u]), road[None])
+                    except PlantFault as exc:
+                        if not self.reference:
+                            raise
+                        self.fault = {"message": str(exc).partition(": ")[2], "t": exc.time}  # not "scenario 0: "
+                        yield ReferenceLost(self.fault)
+                refusals = gate.stepped(now())  # the reference has no selector, so never a refusal to lose
+                if self.fault is None:
+                    yield Outputs(refusals)
 
     def look(self, now, nodes_of):
         """The steady timer's look at the current tick at `now`: (the input silent past
@@ -113,6 +134,8 @@ class PlantRun:
             values.update(liftoff_time_s=c[0].tolist(), bump_stop_time_s=c[1].tolist(),
                           valve_saturated_ticks=[int(v) for v in c[2]], cavitation_time_s=c[3].tolist(),
                           static_force=self.plant.static_force[0].tolist())
+        if self.fault is not None:
+            values.update(plant_fault=self.fault)
         values.update({} if selector is None else selector.status(), **gate.timing(now))
         return values
 

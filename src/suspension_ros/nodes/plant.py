@@ -9,6 +9,9 @@ The controller sets are those of the `graph` parameter and those that join while
 (`discover_sets`); a node lost (/lost_nodes, from the launcher) is no longer waited for.
 Passive twin (`passive: true`, namespace /passive): valves closed, the same initial state (the
 closed-loop equilibrium of `controller` on road sample 0), follows /clock, publishes body/accel.
+Its PlantFault is the reference's end, not the run's: it says so on /diagnostics (`plant_fault`
+{message, t}, level error; the recorder stops waiting for its body/accel on that evidence),
+publishes no more outputs and follows /clock to the end of the run.
 """
 
 import sys
@@ -29,7 +32,7 @@ from suspension_ros.command_selector import CommandSelector, parse_swaps, swap_t
 from suspension_ros.fault_injection import FaultSpecError, parse_faults, received
 from suspension_ros.lockstep import Lockstep
 from suspension_ros.node_base import GraphNode, main_for
-from suspension_ros.plant_run import LIVE, Applied, Finished, PlantRun, run_parameters
+from suspension_ros.plant_run import LIVE, Applied, Finished, PlantRun, ReferenceLost, run_parameters
 
 #: how often [s] the plant looks for controller sets that joined the running graph
 SET_SCAN_S = 0.5
@@ -70,7 +73,8 @@ class PlantNode(GraphNode):
                              startup_timeout=self.param("startup_timeout"),
                              command_timeout=self.param("command_timeout"),
                              input_timeout=self.param("input_timeout"), now=time.monotonic())
-        self.run = PlantRun(self.config, self.param("controller"), self.config.nodes["plant"]["substeps"], self.gate)
+        self.run = PlantRun(self.config, self.param("controller"), self.config.nodes["plant"]["substeps"], self.gate,
+                            reference=self.is_passive)
         self._paced = None  # real time: the timer that steps the ticks after tick 0
         self.open_when_discovered(self._discovered, 0.005)
         self.create_timer(0.005, self.on_timer, clock=self.steady)
@@ -183,6 +187,10 @@ class PlantNode(GraphNode):
                     self.finish()
                 elif isinstance(event, Applied):
                     self._say(event.commands)
+                elif isinstance(event, ReferenceLost):
+                    self.get_logger().error(f"{self.get_fully_qualified_name()}: {event.fault['message']}; the passive "
+                                            "twin publishes no more, the active run goes on (comparisons end here)")
+                    self.publish_diagnostics()
                 else:
                     self._say_refusals(event.refusals)
                     self.publish_outputs()
@@ -246,6 +254,8 @@ class PlantNode(GraphNode):
         if self.selector is not None:
             values.update(lost_nodes=self.lost)
         message = "; ".join(["finished" if self.finished else f"t = {k * dt:.3f} s"] + open_faults)
+        if self.run.fault is not None:
+            return 2, f"{message}; plant fault: {self.run.fault['message']}", values
         return (1 if open_faults else 0), message, values
 
 def main(args=None):
