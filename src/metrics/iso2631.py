@@ -23,7 +23,6 @@ low frequencies feel the warping of the frequency axis (checked in test/test_iso
 import math
 
 import numpy as np
-from scipy import signal as sps
 
 # Annex A, Table A.1, row Wk. Named here once; nothing else in the project repeats them.
 F1_HZ = 0.4
@@ -105,7 +104,8 @@ def wk_filter(signal, sample_rate_hz):
     x = np.asarray(signal, dtype=float)
     if x.ndim != 1:
         raise ValueError(f"signal must be 1-D, got shape {x.shape}")
-    return sps.sosfilt(wk_sos(sample_rate_hz), x)
+    from scipy.signal import sosfilt  # at use: scipy.signal costs the recorder node 0.3 s to start
+    return sosfilt(wk_sos(sample_rate_hz), x)
 
 
 def wk_rms(signal, sample_rate_hz, skip_s=0.0):

@@ -41,7 +41,6 @@ class, speed, sample time, geometry and band, and a longer run continues a short
 """
 
 import numpy as np
-from scipy.fft import irfft, next_fast_len
 
 from ._common import TRACK_OF_CORNER, check_seed, corner_geometry, road_offsets, tick_count
 
@@ -90,6 +89,7 @@ def iso8608_road(iso_class, speed, duration, sample_time, corner_x, corner_y,
     n_low, n_high = (float(b) for b in band)
     if not 0.0 < n_low < n_high:
         raise ValueError(f"band must be 0 < n_low < n_high cycles/m, got {band!r}")
+    from scipy.fft import irfft, next_fast_len  # at use: a node that makes no road starts faster
     x, y = corner_geometry(corner_x, corner_y)
     n_ticks = tick_count(duration, sample_time)
     step = speed * sample_time  # road travelled per tick [m]

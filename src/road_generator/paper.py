@@ -24,7 +24,6 @@ shorter one: the normals are drawn one after the other and the filter is causal.
 """
 
 import numpy as np
-from scipy.signal import lfilter
 
 from ._common import check_seed, tick_count
 
@@ -77,6 +76,7 @@ def paper_roads(powers, seeds, duration, sample_time, gain=1.0e-3, cutoff_hz=30.
     roads = np.empty_like(normals)
     roads[..., 0] = z0
     if n > 0:
+        from scipy.signal import lfilter  # at use: scipy.signal costs a node that makes no road 0.3 s to start
         drive = (1.0 - a) * gain * (noise_std * normals[..., 1:])
         roads[..., 1:], _ = lfilter([1.0], [1.0, -a], drive, axis=-1, zi=(a * z0)[..., None])
     return np.ascontiguousarray(roads.transpose(0, 2, 1))

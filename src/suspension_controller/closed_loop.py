@@ -7,7 +7,6 @@ import re
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.optimize import root
 
 from suspension_plant import equilibrium
 from suspension_plant import parameters as P
@@ -111,6 +110,7 @@ def closed_loop_equilibrium(config, controller, road=None):
         weight = p[P.BODY_MASS] * p[P.GRAVITY]
         return np.array([(f.sum() - weight) / weight, (y @ f) / weight, (x @ f) / weight])
 
+    from scipy.optimize import root  # at use: a node that never solves starts faster
     try:
         sol = root(residual, np.zeros(3), method="hybr", tol=1e-13)
         worst = np.max(np.abs(residual(sol.x)))

@@ -6,7 +6,6 @@ y3 F3 + y4 F4 = 0.
 """
 
 import numpy as np
-from scipy.optimize import brentq
 
 from . import model as m
 from . import parameters as P
@@ -32,6 +31,7 @@ def tyre_deflection(p, load):
     def residual(d):
         return tyre_static_force(d, p[P.TYRE_WIDTH], p[P.TYRE_RADIUS], p[P.TYRE_PRESSURE],
                                  p[P.TYRE_VOLUME]) - load
+    from scipy.optimize import brentq  # at use: a node that never solves starts faster
     return brentq(residual, 1e-12, p[P.TYRE_RADIUS], xtol=1e-15, rtol=1e-15, maxiter=200)
 
 
