@@ -1,7 +1,7 @@
 # Realistic preset: the paper's car (Table 1 body, geometry and tyres) on hydropneumatic struts
 # that make a real damped gas spring, the honest engineering baseline for "passive".
-# Linearised at the static point (test/test_realistic_preset.py checks the band): body heave 1.14 Hz with
-# damping ratio 0.23, roll and pitch 1.41 Hz with 0.36. Values that differ from config/paper.yaml
+# Linearised at the static point (test/test_realistic_preset.py checks the band): body heave 1.37 Hz with
+# damping ratio 0.23, roll and pitch 1.77 Hz with 0.41. Values that differ from config/paper.yaml
 # are tagged [realistic]; the rest as there.
 # Corners (Table 1 order): 1 fr (x 1.0, y -0.6), 2 fl (1.0, 0.8), 3 rl (-1.4, 0.8), 4 rr (-1.4, -0.6).
 /**:
@@ -24,15 +24,15 @@
       bulk_modulus: 2.0e9              # beta [Pa], Table 1
       cavitation_pressure: 3.0e3       # p_v [Pa] absolute, [reconstructed] the oil column separates below (vapour, gas release)
       viscous_friction: 0.35           # eta [N s/m], [reconstructed] Table 1's unused "nu = 0.35" read as eta
-      transmission: paper              # G of eq. 3 ("paper") or the virtual-work ratio dl3/ddz ("virtual_work"), [reconstructed]
+      transmission: virtual_work       # [realistic] dl3/ddz, for which the cylinders' power reaches body and wheels (eq. 3's G: "paper"; docs/model.md)
     orifice:
       discharge_coefficient: 0.7       # c, Table 1
-      area: 9.5e-6                     # A [m^2], [realistic] 3.5 mm damping orifice: heave damping ratio 0.23
+      area: 5.3e-6                     # A [m^2], [realistic] 2.6 mm damping orifice: heave damping ratio 0.23
       oil_density: 870.0               # rho [kg/m^3], Table 1
       transition_pressure: 1.0e6       # p_cr [Pa], [realistic] linear damping below about 10 bar (0.25 m/s), digressive above
     accumulator:
-      volume: 0.2e-3                   # V_T [m^3], [realistic] 0.2 L accumulator per corner
-      precharge: [3.60e6, 2.77e6, 2.02e6, 2.65e6]  # p_pr [Pa], [realistic] 0.6 x each corner's static pressure
+      volume: 0.3e-3                   # V_T [m^3], [realistic] 0.3 L accumulator per corner: body heave 1.37 Hz
+      precharge: [4.31e6, 3.07e6, 2.13e6, 2.91e6]  # p_pr [Pa], [realistic] 0.6 x each corner's static pressure
       adiabatic_index: 1.4             # k [-], [reconstructed] diatomic gas, not in Table 1
     tyre:
       width: 0.175                     # W [m], Table 1
