@@ -28,17 +28,19 @@ def test_sliding_beats_passive_on_the_default_scenario():
     assert result["metrics"]["passive_rms_body_acc_m_s2"] > result["metrics"]["rms_body_acc_m_s2"]
 
 
-def test_stroke_barrier_keeps_the_stroke_inside_where_passive_hits_its_stop():
-    """An 18 cm, 4 m long bump at 5 m/s drives the realistic preset's passive front-right strut
-    into its bump stop; the sliding law's barrier keeps every stroke inside s_c,max."""
+def test_stroke_barrier_keeps_the_stroke_inside_where_the_law_without_it_hits_its_stop():
+    """An 18 cm, 4 m long bump at 5 m/s: the sliding law holding the body drives every strut of
+    the realistic preset into its bump stop without the barrier (a = 0: 1.08 to 1.11 s_c,max, about
+    0.18 s on each stop); its barrier (a = 90 N) keeps every stroke inside s_c,max (0.99). (The
+    passive car of the virtual-work linkage strokes less, 0.58 s_c,max at corner 1.)"""
     config = preset_config("realistic")
     smax = config.shared["strut.stroke_max"]
     road = event_road("bump", 0.18, 5.0, 3.0, 1.0 / config.shared["control_rate_hz"],
                       config.shared["vehicle.corner_x"], event_start=0.5, length=4.0)[None]
-    passive = run(config, "passive", road)
+    unbounded = run(preset_config("realistic", sets=["strut_controller.barrier_gain=0.0"]), "sliding", road)
     sliding = run(config, "sliding", road)
-    assert passive.counters[0, 1, 0] > 0.05
-    assert np.abs(passive.traces["stroke"][0]).max() > smax
+    assert np.all(unbounded.counters[0, 1] > 0.05)
+    assert np.abs(unbounded.traces["stroke"][0]).max() > smax
     assert np.abs(sliding.traces["stroke"][0]).max() < smax
     assert sliding.counters[0, 1].tolist() == [0.0] * 4
 
