@@ -38,7 +38,6 @@ import time
 from dataclasses import asdict, dataclass, field
 
 from suspension_controller import registry
-from suspension_plant.corners import CORNERS
 
 from . import topics as T
 
@@ -87,11 +86,11 @@ def set_specs(controller, ns, common, extra=()):
     test, "/<set>" for another): its body controller if the law has a body level, four strut
     controllers."""
     specs = []
-    if registry.get(controller).body_law is not None:
-        specs.append(node_spec("body_controller", ns, "body_controller", common, [f"controller:={controller}"], extra))
-    for c in CORNERS:
-        specs.append(node_spec("strut_controller", f"{ns.rstrip('/')}/{c}", "strut_controller", common,
-                               [f"controller:={controller}", f"corner:={c}"], extra))
+    for fqn in T.set_node_names(ns.rstrip("/"), registry.get(controller).body_law is not None):
+        node_ns, _, name = fqn.rpartition("/")
+        corner = T.set_of(fqn)[1]
+        specs.append(node_spec(name, node_ns or "/", name, common,
+                               [f"controller:={controller}"] + ([f"corner:={corner}"] if corner else []), extra))
     return specs
 
 
@@ -146,7 +145,7 @@ def graph_plan(controller, duration, params_file, bag_path, realtime=False, comm
             prefix = "" if name[4:] == controller else f"/{name[4:]}"
             if name[4:] not in sets:
                 raise ValueError(f"--external-set {name[4:]}: no such controller set (sets: {', '.join(sorted(sets))})")
-            wanted |= {f for f in controllers if f.rsplit("/", 2 if f.endswith("/strut_controller") else 1)[0] == prefix}
+            wanted |= {f for f in controllers if T.set_of(f)[0] == prefix}
         elif name in controllers:
             wanted.add(name)
         else:
@@ -325,13 +324,6 @@ class _Guard:
             self.probe.spin_once(0.05)
 
 
-def is_controller_node(fqn):
-    """Whether `fqn` names a controller node of a set: /[SET/]body_controller, /[SET/]<c>/strut_controller."""
-    parts = fqn.split("/")[1:]
-    return (parts[-1:] == ["body_controller"] and len(parts) <= 2) or \
-        (parts[-1:] == ["strut_controller"] and len(parts) in (2, 3) and parts[-2] in CORNERS)
-
-
 def controller_nodes(plan):
     """The fully qualified names of the plan's body and strut controller nodes."""
     kinds = {NODES["body_controller"][0], NODES["strut_controller"][0]}
@@ -413,7 +405,7 @@ def launch(plan, out_dir, domain_id, composed=False, timeout=None, echo=None, ex
                     checked = time.monotonic()
                     guard.settled(True)
                     present = probe.nodes()
-                    joined = {n for n in present if is_controller_node(n)} - own - watched
+                    joined = {n for n in present if T.set_of(n) is not None} - own - watched
                     probe.watch_lifecycle(sorted(joined))   # a set that joined: its nodes are watched too
                     watched |= joined
                     left = (set(external) | watched) - present - gone

@@ -139,23 +139,42 @@ def node_keys(controller_has_body=True, standby=()):
     /<set> (/<set>/body_controller, /<set>/<c>/strut_controller); the set under test is in /."""
     nodes = ["/road_generator", "/plant", f"{PASSIVE_NS}/plant"]
     for prefix, body in [("", controller_has_body)] + [(f"/{name}", b) for name, b in standby]:
-        if body:
-            nodes.append(f"{prefix}/body_controller")
-        nodes += [f"{prefix}/{c}/strut_controller" for c in CORNERS]
+        nodes += set_node_names(prefix, body)
     nodes.append("/metrics")
     return nodes
+
+
+def set_node_names(prefix, has_body):
+    """Fully qualified names of the nodes of the controller set under namespace prefix `prefix`
+    ("" for the set under test, "/<set>" for another): <prefix>/body_controller if the set
+    `has_body` (a body level), then <prefix>/<c>/strut_controller for each corner. The one naming
+    rule of a set's nodes; `set_of` reads it back."""
+    return ([f"{prefix}/body_controller"] if has_body else []) + [f"{prefix}/{c}/strut_controller" for c in CORNERS]
+
+
+def set_of(fqn):
+    """(prefix, corner) of a controller node named by `set_node_names` (corner None for a body
+    controller), e.g. "/adaptive/fr/strut_controller" -> ("/adaptive", "fr"); None if `fqn` is not
+    one (a set's prefix is "" or one name segment)."""
+    head, _, name = fqn.rpartition("/")
+    corner = None
+    if name == "strut_controller":
+        head, _, corner = head.rpartition("/")
+        if corner not in CORNERS:
+            return None
+    elif name != "body_controller":
+        return None
+    if not fqn.startswith("/") or (head and (head.count("/") != 1 or not head.startswith("/") or head == "/")):
+        return None
+    return head, corner
 
 
 def controller_sets(graph):
     """[(prefix, has body law)] of the controller sets of a graph, the root set ("") first: a set
     is the strut controllers under one namespace prefix ("" or "/<set>")."""
-    prefixes = []
-    for g in graph:
-        for c in CORNERS:
-            suffix = f"/{c}/strut_controller"
-            if g.endswith(suffix) and g[:-len(suffix)] not in prefixes:
-                prefixes.append(g[:-len(suffix)])
-    return [(p, f"{p}/body_controller" in graph) for p in prefixes]
+    named = [set_of(g) for g in graph]
+    prefixes = list(dict.fromkeys(found[0] for found in named if found and found[1] is not None))
+    return [(p, (p, None) in named) for p in prefixes]
 
 
 def topics(graph=None):

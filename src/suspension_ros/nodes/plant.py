@@ -149,7 +149,8 @@ class PlantNode(GraphNode):
         known = set(self.selector.sets) | {prefix.strip("/") for prefix, _ in T.controller_sets(self.graph)}
         for name in T.runtime_sets(topics, known):
             j = self.selector.add_set(name)
-            self._listen(j, [(T.set_topic(name, c, T.VALVE_COMMAND), f"/{name}/{c}/strut_controller") for c in CORNERS])
+            self._listen(j, [(T.set_topic(name, c, T.VALVE_COMMAND), node)
+                             for c, node in zip(CORNERS, T.set_node_names(f"/{name}", False))])
             self.get_logger().info(f"controller set {name} joined the graph at t = {self.gate.k * self.gate.dt:.4f} s")
             self.publish_diagnostics()
 

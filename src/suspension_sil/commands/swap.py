@@ -116,9 +116,8 @@ class SwapClient:
 
 def set_nodes(graph, prefix):
     """The nodes of the controller set under `prefix` ("" or "/<set>") in a graph's node list."""
-    from suspension_plant.corners import CORNERS
-    wanted = [f"{prefix}/body_controller"] + [f"{prefix}/{c}/strut_controller" for c in CORNERS]
-    return [n for n in wanted if n in graph]
+    from suspension_ros.topics import set_node_names
+    return [n for n in set_node_names(prefix, True) if n in graph]
 
 
 def swap(client, target, retire, timeout):
