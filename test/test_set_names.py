@@ -24,3 +24,15 @@ def test_other_names_are_no_controller_nodes(fqn):
 def test_the_sets_of_a_graph_root_first():
     graph = T.node_keys(True, [("adaptive", True), ("passive_law", False)])
     assert T.controller_sets(graph) == [("", True), ("/adaptive", True), ("/passive_law", False)]
+
+
+def test_a_set_that_joined_is_found_once_its_four_valve_commands_are_there():
+    graph = T.node_keys(True, [("adaptive", True)])
+    struts = {f"/late/{c}/valve_command" for c in ("fr", "fl", "rl", "rr")}
+    launched = {f"/adaptive/{c}/valve_command" for c in ("fr", "fl", "rl", "rr")}
+    seen = launched | struts | {"/late/fr/requested_force", "/half/fr/valve_command", "/passive/fr/valve_command"}
+    assert T.runtime_sets(seen, graph) == {"late": False}     # its body level is not complete yet
+    assert T.runtime_sets(seen, graph, known={"late"}) == {}
+    assert T.runtime_set_topics(seen, {"late"}) == sorted(struts | {"/late/fr/requested_force"})
+    body = {f"/late/{c}/requested_force" for c in ("fr", "fl", "rl", "rr")}
+    assert T.runtime_sets(seen | body, graph) == {"late": True}

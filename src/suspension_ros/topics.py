@@ -243,10 +243,12 @@ def set_topic(name, corner, kind):
     return f"/{name}/{corner}/{kind}"
 
 
-def runtime_sets(topic_names, known=()):
-    """{set name: has a body level} of the controller sets the topics show, other than `known`
-    names: a set NAME is there once /NAME/<c>/valve_command exists for all four corners (a body
-    level once /NAME/<c>/requested_force does too)."""
+def runtime_sets(topic_names, graph, known=()):
+    """{set name: has a body level} of the controller sets the topics show that joined while the
+    graph runs: neither a set of the launched `graph` (node names) nor one of the `known` names. A
+    set NAME is there once /NAME/<c>/valve_command exists for all four corners (a body level once
+    /NAME/<c>/requested_force does too)."""
+    known = set(known) | {prefix.strip("/") for prefix, _ in controller_sets(graph)}
     found = {}
     for topic in topic_names:
         parts = topic.split("/")
@@ -256,6 +258,14 @@ def runtime_sets(topic_names, known=()):
                                                               for c in CORNERS):
                 found[name] = all(set_topic(name, c, REQUESTED_FORCE) in topic_names for c in CORNERS)
     return found
+
+
+def runtime_set_topics(topic_names, names):
+    """The command topics (valve commands, requested forces) of the sets `names` that joined while
+    the graph runs (`runtime_sets`) among `topic_names`, sorted: a set's body level may come up
+    after its struts, so a caller asks again."""
+    mine = (set_topic(name, c, kind) for name in names for c in CORNERS for kind in (VALVE_COMMAND, REQUESTED_FORCE))
+    return sorted(t for t in mine if t in topic_names)
 
 
 def subscribers_of(topic_name, graph):

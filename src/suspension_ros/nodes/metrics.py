@@ -98,16 +98,13 @@ class Metrics(GraphNode):
         if self.closed:
             return
         topics = {name for name, _ in self.get_topic_names_and_types()}
-        self.joined |= set(T.runtime_sets(topics, self.joined | {p.strip("/") for p, _ in T.controller_sets(self.graph)}))
+        self.joined |= set(T.runtime_sets(topics, self.graph, self.joined))
         # a set's body level may come up after its struts: every scan looks for its topics
-        for topic in sorted(topics - self.joined_topics):
-            parts = topic.split("/")
-            if len(parts) == 4 and parts[1] in self.joined and parts[2] in T.CORNERS \
-                    and parts[3] in (T.VALVE_COMMAND, T.REQUESTED_FORCE):
-                self.joined_topics.add(topic)
-                self._record(topic, JOINT_STATE, True)
-                if self.view:
-                    self.view.add_topic(topic, JOINT_STATE)
+        for topic in T.runtime_set_topics(topics - self.joined_topics, self.joined):
+            self.joined_topics.add(topic)
+            self._record(topic, JOINT_STATE, True)
+            if self.view:
+                self.view.add_topic(topic, JOINT_STATE)
 
     def on_lost(self, node, event, reason):
         if event != "inactive":  # an inactive node still ends with the run and sends its final status

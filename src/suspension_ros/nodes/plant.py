@@ -146,8 +146,7 @@ class PlantNode(GraphNode):
         """Controller sets that joined the running graph (their four valve commands have appeared):
         standbys from now on, selectable once they keep up (`swap --to NAME`)."""
         topics = {name for name, _ in self.get_topic_names_and_types()}
-        known = set(self.selector.sets) | {prefix.strip("/") for prefix, _ in T.controller_sets(self.graph)}
-        for name in T.runtime_sets(topics, known):
+        for name in T.runtime_sets(topics, self.graph, self.selector.sets):
             j = self.selector.add_set(name)
             self._listen(j, [(T.set_topic(name, c, T.VALVE_COMMAND), node)
                              for c, node in zip(CORNERS, T.set_node_names(f"/{name}", False))])
