@@ -145,10 +145,12 @@ def test_domain_id_is_refused_outside_the_dds_port_range_before_anything_starts(
     assert not (tmp_path / "o").exists()
 
 
-def test_a_domain_id_in_the_environment_is_checked_naming_the_variable(monkeypatch):
+@pytest.mark.parametrize("args", [["swap", "--to", "adaptive"], ["standby", "start", "adaptive"]])
+def test_a_domain_id_in_the_environment_is_checked_naming_the_variable(monkeypatch, args):
     monkeypatch.setenv("ROS_DOMAIN_ID", "abc")
-    code, line = refusal(["swap", "--to", "adaptive"])
-    assert code == 2 and "ROS_DOMAIN_ID=abc" in line and "0..232" in line, line
+    code, line = refusal(args)
+    assert code == 2 and line.startswith(f"suspension-sil {args[0]}: ") and "ROS_DOMAIN_ID=abc" in line \
+        and "0..232" in line, line
 
 
 # ---------------------------------------------------------------- every other numeric option

@@ -67,10 +67,8 @@ def in_graph(name, root, graph):
 
 def main(args):
     from .swap import SwapClient, graph_domain
-    try:
-        domain = graph_domain(args.domain_id)
-    except ValueError as exc:
-        print(f"suspension-sil standby: {exc}", file=sys.stderr)
+    domain = graph_domain(args.domain_id, "standby")
+    if domain is None:
         return BAD_INPUT
     controller = args.controller or (args.name if args.name in registry.names() else None)
     reason = refusal(args.name, controller)

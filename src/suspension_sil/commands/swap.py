@@ -166,22 +166,25 @@ def swap(client, target, retire, timeout):
     return event
 
 
-def graph_domain(domain_id):
+def graph_domain(domain_id, command):
     """The ROS domain of the running graph a command talks to: `--domain-id`, else
-    $ROS_DOMAIN_ID, else 0 (ValueError naming a bad $ROS_DOMAIN_ID); discovery on localhost unless
-    ROS_AUTOMATIC_DISCOVERY_RANGE says otherwise."""
+    $ROS_DOMAIN_ID, else 0; discovery on localhost unless ROS_AUTOMATIC_DISCOVERY_RANGE says
+    otherwise. None, after printing the problem as `suspension-sil COMMAND: ...`, when
+    $ROS_DOMAIN_ID is not a domain id (the caller exits with BAD_INPUT)."""
     import warnings
     warnings.filterwarnings("ignore", category=DeprecationWarning)
-    domain = domain_id if domain_id is not None else environment_domain_id() or 0
+    try:
+        domain = domain_id if domain_id is not None else environment_domain_id() or 0
+    except ValueError as exc:
+        print(f"suspension-sil {command}: {exc}", file=sys.stderr)
+        return None
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     return domain
 
 
 def main(args):
-    try:
-        domain = graph_domain(args.domain_id)
-    except ValueError as exc:
-        print(f"suspension-sil swap: {exc}", file=sys.stderr)
+    domain = graph_domain(args.domain_id, "swap")
+    if domain is None:
         return BAD_INPUT
     client = SwapClient(domain)
     try:
