@@ -104,7 +104,8 @@ def test_an_external_node_that_dies_is_a_fault_like_a_killed_built_in_one(ros_do
     held, passive = fr  # held for missing_ticks_passive (5) ticks, then passive to the end
     assert 0.0 < held["start"] and held["end"] == pytest.approx(held["start"] + 4e-3)
     assert passive["start"] == pytest.approx(held["end"] + 1e-3) and passive["end"] == pytest.approx(2.999)
-    assert report["lost_nodes"] == ["/fr/strut_controller: left the ROS graph"]
+    assert [(e["node"], e["event"], e["reason"]) for e in report["lost_nodes"]] == \
+        [("/fr/strut_controller", "left", "left the ROS graph")]
     assert [f for f in report["faults"] if f["corner"] != "fr"] == []
 
 

@@ -276,8 +276,10 @@ def test_strut_kill_run_completes_and_reports_the_fault(strut_killed):
     assert passive["end"] == pytest.approx((n - 1) * DT)
     # the live corners are waited for, however the machine stalls after the kill: no fault
     assert all(f["corner"] == "fr" for f in faults), faults
-    assert report["lost_nodes"] == ["/fr/strut_controller: process exited "
-                                                                      f"with code {-signal.SIGKILL}"]
+    assert [(e["node"], e["event"], e["reason"]) for e in report["lost_nodes"]] == \
+        [("/fr/strut_controller", "exited", f"process exited with code {-signal.SIGKILL}")]
+    # heard once the plant had passed the kill, by a recorder at most recorder_lag (20) ticks behind it
+    assert kill_sim - 20 * DT <= report["lost_nodes"][0]["t"] <= DURATION, report["lost_nodes"]
     assert report["node_status"]["/plant"]["level"] == 1  # a warning: the run had faults
     # report.json's schema: every fault is {"corner", "kind", "start", "end"}
     assert all(set(f) == {"corner", "kind", "start", "end"} for f in json.loads(json.dumps(faults)))
@@ -431,6 +433,11 @@ def test_dropped_commands_hold_the_last_one_without_a_fault(watchdog):
 
 def test_without_the_body_controller_the_struts_hold_the_static_force(watchdog):
     assert watchdog["launched"]["dead"] == {"/body_controller": -signal.SIGKILL}
+    # the report lists the body controller's loss, which no corner of the plant's is
+    lost = watchdog["report"]["lost_nodes"]
+    assert [(e["node"], e["event"], e["reason"]) for e in lost] == \
+        [("/body_controller", "exited", f"process exited with code {-signal.SIGKILL}")], lost
+    assert watchdog["kill_sim"] - 20 * DT <= lost[0]["t"] <= DURATION, lost
     assert not watchdog["watch"].still_alive() and watchdog["spare_code"] == 0
     _no_tracebacks(watchdog["out"])
     said = [(level, msg) for level, msg, v in watchdog["statuses"]["/fr/strut_controller"] if v.get("body_lost")]
@@ -547,7 +554,8 @@ def test_a_standby_node_retired_through_its_lifecycle_is_not_waited_for(tmp_path
         launched = launch(plan, str(tmp_path), domain, timeout=120)
         retired_at = joined(box)
     report = build_report(tmp_path / "run.mcap", config, "sliding", "lockstep", launched["nodes"], DURATION)
-    assert report["lost_nodes"] == ["/adaptive/fr/strut_controller: lifecycle: deactivating (no longer active)"]
+    assert [(e["node"], e["event"], e["reason"]) for e in report["lost_nodes"]] == \
+        [("/adaptive/fr/strut_controller", "inactive", "lifecycle: deactivating (no longer active)")]
     assert report["faults"] == [] and not launched["dead"]
     n = int(round(DURATION / DT))
     ticks = [T.stamp_tick(m.message.header.stamp, int(DT * 1e9))

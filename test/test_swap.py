@@ -177,8 +177,10 @@ def test_a_set_started_while_the_graph_runs_is_swapped_to_and_back(joined):
     assert [s["controller"] for s in report["segments"]] == ["sliding", "adaptive", "sliding"]
     # retired (struts first) while the run goes on: each one lost, no longer waited for, and the run
     # went to its end (the run may end before the last of them is retired)
-    retired = {f"/adaptive/{c}/strut_controller: lifecycle: deactivating (no longer active)" for c in T.CORNERS}
-    assert report["lost_nodes"] and set(report["lost_nodes"]) <= retired, report["lost_nodes"]
+    retired = {(node, "inactive", "lifecycle: deactivating (no longer active)")
+               for node in T.set_node_names("/adaptive", True)}
+    lost = [(e["node"], e["event"], e["reason"]) for e in report["lost_nodes"]]
+    assert lost and set(lost) <= retired, lost
 
 
 def test_each_tick_applies_the_set_selected_then(joined):

@@ -127,13 +127,24 @@ def build_report(bag, config, controller, mode, nodes, duration):
     timing["late_commands"] = plant.get("late_commands")
     return {"controller": controller, "mode": mode, "duration_s": duration, **result,
             "real_time_factor": plant.get("real_time_factor"), "timing": timing,
-            "faults": plant.get("faults", []), "lost_nodes": plant.get("lost_nodes", []), "nodes": list(nodes),
+            "faults": plant.get("faults", []), "lost_nodes": lost_nodes(meta, plant), "nodes": list(nodes),
             "topics": topics,
             "swaps": [{"t": e["t"], "from": e["from"], "to": e["to"]} for e in swaps], "segments": segments,
             "swap_gaps_s": [e.get("gap_s") for e in swaps],
             "swap_refusals": plant.get("swap_refusals", []),
             "node_status": {k: {"level": v["level"], "message": v["message"]} for k, v in statuses.items()},
             "traces": tr, "picture": recorded_picture(tr, controller, dt, p, result, plant.get("faults", []), swaps)}
+
+
+def lost_nodes(meta, plant):
+    """Every node lost during the run, oldest first: [{"node", "event", "reason", "t"}] as the
+    recorder heard them on /lost_nodes (bag metadata `lost_nodes`); a bag recorded before it kept
+    them has the plant's "node: reason" of the nodes whose commands it applied only (event and t
+    unknown)."""
+    if "lost_nodes" in meta:
+        return json.loads(meta["lost_nodes"])
+    return [dict(zip(("node", "reason"), text.split(": ", 1)), event=None, t=None)
+            for text in plant.get("lost_nodes", [])]
 
 
 def recorded_picture(tr, controller, dt, p, result, faults, swaps):

@@ -76,7 +76,8 @@ class Metrics(GraphNode):
         self.watch_lost(self.on_lost)
         self.closed = False
         self.sim_log = self.param("mode") == "lockstep"
-        self.clock_ns = 0  # the latest /clock: the log time of an unstamped message in lockstep
+        self.clock_ns = None  # the latest /clock: the log time of an unstamped message in lockstep
+        self.lost = []  # {"node", "event", "reason", "t"} of each node the launcher said is lost, oldest first
         for t in table:
             self._record(t.name, t.type, t.per_tick, t.publisher != "/metrics")
         self.joined, self.joined_topics = set(), set()  # the controller sets that joined while the graph runs
@@ -107,6 +108,10 @@ class Metrics(GraphNode):
                 self.view.add_topic(topic, JOINT_STATE)
 
     def on_lost(self, node, event, reason):
+        # every loss goes into the report, a body controller's too (the plant hears only of the
+        # nodes whose commands it applies); t: the sim time the recorder had reached, if any
+        self.lost.append({"node": node, "event": event, "reason": reason,
+                          "t": None if self.clock_ns is None else self.clock_ns * 1e-9})
         if event != "inactive":  # an inactive node still ends with the run and sends its final status
             self.end.gone(node)
 
@@ -123,10 +128,10 @@ class Metrics(GraphNode):
             if self.closed:
                 return
             wall = now()
+            if clock:
+                self.clock_ns = max(0, T.raw_stamp_ns(data))
             if sim_log:
-                t = self.clock_ns if diag else max(0, T.raw_stamp_ns(data))
-                if clock:
-                    self.clock_ns = t
+                t = (self.clock_ns or 0) if diag else max(0, T.raw_stamp_ns(data))
             else:
                 t = wall
             write(topic, data, t, wall)
@@ -207,7 +212,8 @@ class Metrics(GraphNode):
         if not self.closed:
             self.closed = True
             self.bag.update_metadata({"recorded": json.dumps(self.bag.counts),
-                                      "published_by_recorder": json.dumps(self.published)})
+                                      "published_by_recorder": json.dumps(self.published),
+                                      "lost_nodes": json.dumps(self.lost)})
             if self.view:
                 self.bag.update_metadata({"live_view": json.dumps(self.view.summary())})
             self.bag.close()
