@@ -74,3 +74,28 @@ def test_a_run_that_reaches_an_impossible_state_stops_and_keeps_what_ran(tmp_pat
     kept = json.loads((tmp_path / "o" / "result.json").read_text())
     assert "corner" in kept["fault"] and kept["controller"] == "sliding"
     assert (tmp_path / "o" / "simulate.png").stat().st_size > 10_000
+
+
+def test_run_gives_the_plants_their_node_local_timeouts_set_with_set(tmp_path, capsys, monkeypatch):
+    # stops at the launch, so no node starts: what the plants would get is the plan's --ros-args
+    import suspension_ros.launch as launcher
+    plans = []
+
+    def no_launch(plan, *args, **kwargs):
+        plans.append(plan)
+        raise launcher.LaunchError("not started by this test")
+
+    monkeypatch.setattr(launcher, "launch", no_launch)
+    code = main(["run", "--duration", "1", "--set", "plant.input_timeout=5", "--set", "plant.startup_timeout=12.5",
+                 "--set", "plant.substeps=2", "--out", str(tmp_path / "o"), "--quiet"])
+    assert code == 1 and "not started by this test" in capsys.readouterr().err
+    given = {}
+    for spec in plans[0]:
+        pairs = zip(spec.ros_args, spec.ros_args[1:])
+        given[spec.fqn] = dict(v.split(":=", 1) for flag, v in pairs if flag == "-p" and v.split(":=")[0] in
+                               ("input_timeout", "startup_timeout", "substeps"))
+    assert given["/plant"] == given["/passive/plant"] == {"input_timeout": "5.0", "startup_timeout": "12.5"}
+    assert not any(given[n] for n in given if not n.endswith("/plant"))
+    # the configuration's plant keys stay in params.yaml, which has no node-local key
+    params = (tmp_path / "o" / "params.yaml").read_text()
+    assert "substeps: 2" in params and "input_timeout" not in params

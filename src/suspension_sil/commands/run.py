@@ -83,6 +83,36 @@ def mismatched_topics(report):
     return {t: v for t, v in report["topics"].items() if v["expected"] is not None and v["expected"] != v["recorded"]}
 
 
+#: node-local parameters of the plants (`nodes/plant.py`), not of the configuration, that
+#: `--set plant.KEY=VALUE` gives both plants on their command line (params.yaml does not hold them)
+PLANT_LOCAL = ("command_timeout", "startup_timeout", "input_timeout")
+
+
+def plant_local_sets(sets):
+    """(the --set strings of the configuration, the --ros-args `extra` of the plants) of `sets`:
+    plant.KEY=VALUE with KEY in PLANT_LOCAL goes to /plant and /passive/plant as -p KEY:=VALUE,
+    checked by the plant's own Param; ConfigError naming the --set if the value is refused."""
+    import yaml
+
+    from suspension_config.loader import ConfigError
+    from suspension_ros import topics as T
+    from suspension_ros.nodes.plant import PlantNode
+    params = {p.key: p for p in PlantNode.extra_parameters(None, None) if p.key in PLANT_LOCAL}
+    rest, args = [], []
+    for text in sets:
+        name, _, raw = text.partition("=")
+        section, _, key = name.strip().partition(".")
+        if section != "plant" or key not in params:
+            rest.append(text)
+            continue
+        try:
+            value = params[key].normalise(yaml.safe_load(raw))
+        except (ValueError, yaml.YAMLError) as exc:
+            raise ConfigError(f"--set {text}: plant.{key}: {' '.join(str(exc).split())}") from None
+        args += ["-p", f"{key}:={value!r}"]
+    return rest, [(fqn, args) for fqn in ("/plant", f"{T.PASSIVE_NS}/plant")] if args else []
+
+
 def _swap(text):
     from suspension_ros.command_selector import parse_swap
     try:
@@ -103,6 +133,7 @@ def main(args):
     from ..report import ReportError, build_report, write_report
     from .simulate import summary
 
+    args.sets, plant_args = plant_local_sets(args.sets)
     config = scenario_config(args)
     standby = args.standby + [name for _, name in args.swap_at]
     check_controllers(config, [args.controller, *standby], graph=True)
@@ -118,7 +149,7 @@ def main(args):
             raise ValueError(f"unknown controller {unknown[0]!r}; known: {', '.join(registry.names())}")
         plan = graph_plan(args.controller, args.duration, out / "params.yaml", out / "run.mcap", args.realtime,
                           command_line, standby=standby, swap_at=args.swap_at, faults=args.fault,
-                          extra=[*road_from_args(args.road_from), *live_args(args.live)],
+                          extra=[*road_from_args(args.road_from), *live_args(args.live), *plant_args],
                           external=args.external + [f"set:{name}" for name in args.external_set])
         rate = config.shared["control_rate_hz"]
         swap_ticks(args.swap_at, [args.controller] + standby, 1.0 / rate, int(round(args.duration * rate)))
