@@ -15,6 +15,7 @@ from suspension_controller import registry
 from suspension_controller.settings import controller_model, own_settings
 from suspension_params import BOOL, STR, Param
 from suspension_ros.fault_injection import FaultSpecError, parse_faults, received
+from suspension_ros.tick_inputs import TickPairs
 
 
 def lifecycle_params():
@@ -77,39 +78,6 @@ class LawSwap:
         if self.pending is not None:
             law, self.pending = self.pending, None
         return law
-
-
-class TickPairs:
-    """A controller node's two inputs per tick (e.g. odometry and acceleration), held until the
-    tick has both (or only the first, when the second is not `needed`), released in tick order.
-    A tick released is done: an input for it or an older tick that comes later is refused."""
-
-    def __init__(self, needed=True):
-        self.needed = needed
-        self.pending = {}
-        self.released = -1
-
-    def put(self, tick, slot, msg):
-        """Hold `msg` as input `slot` of `tick`; False if that tick was released already."""
-        if tick <= self.released:
-            return False
-        self.pending.setdefault(tick, [None, None])[slot] = msg
-        return True
-
-    def complete(self, without_second=False):
-        """(tick, first, second) of every complete tick, oldest first, each once (with
-        `without_second`, ticks that have their first input only too, second None)."""
-        for k in sorted(self.pending):
-            first, second = self.pending[k]
-            if first is None or (self.needed and second is None and not without_second):
-                continue
-            for old in [t for t in self.pending if t <= k]:
-                del self.pending[old]
-            self.released = k
-            yield k, first, second
-
-    def clear(self):
-        self.pending.clear()
 
 
 class ControllerPlumbing:

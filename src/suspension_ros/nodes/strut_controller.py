@@ -24,6 +24,7 @@ from suspension_plant.corners import CORNERS
 from suspension_ros import topics as T
 from suspension_ros.controller_node import ControllerPlumbing, LawSwap, chosen_controller, lifecycle_params
 from suspension_ros.node_base import LifecycleGraphNode, main_for
+from suspension_ros.tick_inputs import BodyPresence
 
 
 class StrutController(ControllerPlumbing, LifecycleGraphNode):
@@ -57,7 +58,7 @@ class StrutController(ControllerPlumbing, LifecycleGraphNode):
         if self.has_request:
             self.create_subscription(JointState, request_topic, lambda m: self.on_input(1, m), qos)
         self.body_lost = False   # ticks are computed with the static force
-        self.body_gone = None    # lost (evidence): the latest tick a request of it may still come for
+        self.body = BodyPresence()
         self.state_tick = -1     # the latest strut state received
         self.static_ticks = 0
         self.request_tick = -1  # the latest tick computed with the body controller's request
@@ -89,18 +90,15 @@ class StrutController(ControllerPlumbing, LifecycleGraphNode):
                 self.publish_diagnostics()
             self.static_ticks += 1
             return self._static
-        if self.body_gone is None:
+        if self.body.waited_for:
             self.body_back()
         self.request_tick = k
         values = self.received_values(1, k, T.requested_values(request))
         return values[:1].reshape(1, 1), values[1:].reshape(1, 1)
 
     def on_lost(self, node, event, reason):
-        if node != self.body_node or self.body_gone is not None:
+        if node != self.body_node or not self.body.lost(self.state_tick, self.inputs.released):
             return
-        # the body cannot have answered a strut state the plant has not published yet, and the
-        # plant publishes tick k + 1 only after this node's command of tick k
-        self.body_gone = max(self.state_tick, self.inputs.released + 1)
         self.get_logger().warning(f"{node} lost ({reason}): ticks no longer wait for its requested force")
         self.process()
 
@@ -108,12 +106,12 @@ class StrutController(ControllerPlumbing, LifecycleGraphNode):
         k = self.msgs.tick(msg)
         if slot == 0:
             self.state_tick = max(self.state_tick, k)
-        elif self.body_gone is not None and k > self.body_gone:  # a tick it could not have answered: back
-            self.body_gone = None
+        else:
+            self.body.request(k)
         super().on_input(slot, msg)
 
     def late_second_input(self, k):
-        if self.body_gone is None:
+        if self.body.waited_for:
             self.body_back()
 
     def body_back(self):
@@ -125,7 +123,7 @@ class StrutController(ControllerPlumbing, LifecycleGraphNode):
     def process(self):
         if not (self.ready and self.computing):
             return
-        for k, state, request in self.inputs.complete(without_second=self.body_gone is not None):
+        for k, state, request in self.inputs.complete(without_second=not self.body.waited_for):
             strut = T.strut_measurement(self.received_values(0, k, T.strut_values(state)), self.index)
             force, rate = self.requested(k, request)
             self.law = self.swap.take(self.law)
