@@ -139,23 +139,42 @@ def node_keys(controller_has_body=True, standby=()):
     /<set> (/<set>/body_controller, /<set>/<c>/strut_controller); the set under test is in /."""
     nodes = ["/road_generator", "/plant", f"{PASSIVE_NS}/plant"]
     for prefix, body in [("", controller_has_body)] + [(f"/{name}", b) for name, b in standby]:
-        if body:
-            nodes.append(f"{prefix}/body_controller")
-        nodes += [f"{prefix}/{c}/strut_controller" for c in CORNERS]
+        nodes += set_node_names(prefix, body)
     nodes.append("/metrics")
     return nodes
+
+
+def set_node_names(prefix, has_body):
+    """Fully qualified names of the nodes of the controller set under namespace prefix `prefix`
+    ("" for the set under test, "/<set>" for another): <prefix>/body_controller if the set
+    `has_body` (a body level), then <prefix>/<c>/strut_controller for each corner. The one naming
+    rule of a set's nodes; `set_of` reads it back."""
+    return ([f"{prefix}/body_controller"] if has_body else []) + [f"{prefix}/{c}/strut_controller" for c in CORNERS]
+
+
+def set_of(fqn):
+    """(prefix, corner) of a controller node named by `set_node_names` (corner None for a body
+    controller), e.g. "/adaptive/fr/strut_controller" -> ("/adaptive", "fr"); None if `fqn` is not
+    one (a set's prefix is "" or one name segment)."""
+    head, _, name = fqn.rpartition("/")
+    corner = None
+    if name == "strut_controller":
+        head, _, corner = head.rpartition("/")
+        if corner not in CORNERS:
+            return None
+    elif name != "body_controller":
+        return None
+    if not fqn.startswith("/") or (head and (head.count("/") != 1 or not head.startswith("/") or head == "/")):
+        return None
+    return head, corner
 
 
 def controller_sets(graph):
     """[(prefix, has body law)] of the controller sets of a graph, the root set ("") first: a set
     is the strut controllers under one namespace prefix ("" or "/<set>")."""
-    prefixes = []
-    for g in graph:
-        for c in CORNERS:
-            suffix = f"/{c}/strut_controller"
-            if g.endswith(suffix) and g[:-len(suffix)] not in prefixes:
-                prefixes.append(g[:-len(suffix)])
-    return [(p, f"{p}/body_controller" in graph) for p in prefixes]
+    named = [set_of(g) for g in graph]
+    prefixes = list(dict.fromkeys(found[0] for found in named if found and found[1] is not None))
+    return [(p, (p, None) in named) for p in prefixes]
 
 
 def topics(graph=None):
@@ -224,10 +243,12 @@ def set_topic(name, corner, kind):
     return f"/{name}/{corner}/{kind}"
 
 
-def runtime_sets(topic_names, known=()):
-    """{set name: has a body level} of the controller sets the topics show, other than `known`
-    names: a set NAME is there once /NAME/<c>/valve_command exists for all four corners (a body
-    level once /NAME/<c>/requested_force does too)."""
+def runtime_sets(topic_names, graph, known=()):
+    """{set name: has a body level} of the controller sets the topics show that joined while the
+    graph runs: neither a set of the launched `graph` (node names) nor one of the `known` names. A
+    set NAME is there once /NAME/<c>/valve_command exists for all four corners (a body level once
+    /NAME/<c>/requested_force does too)."""
+    known = set(known) | {prefix.strip("/") for prefix, _ in controller_sets(graph)}
     found = {}
     for topic in topic_names:
         parts = topic.split("/")
@@ -237,6 +258,14 @@ def runtime_sets(topic_names, known=()):
                                                               for c in CORNERS):
                 found[name] = all(set_topic(name, c, REQUESTED_FORCE) in topic_names for c in CORNERS)
     return found
+
+
+def runtime_set_topics(topic_names, names):
+    """The command topics (valve commands, requested forces) of the sets `names` that joined while
+    the graph runs (`runtime_sets`) among `topic_names`, sorted: a set's body level may come up
+    after its struts, so a caller asks again."""
+    mine = (set_topic(name, c, kind) for name in names for c in CORNERS for kind in (VALVE_COMMAND, REQUESTED_FORCE))
+    return sorted(t for t in mine if t in topic_names)
 
 
 def subscribers_of(topic_name, graph):

@@ -77,7 +77,8 @@ class Metrics(GraphNode):
         self.watch_lost(self.on_lost)
         self.closed = False
         self.sim_log = self.param("mode") == "lockstep"
-        self.clock_ns = 0  # the latest /clock: the log time of an unstamped message in lockstep
+        self.clock_ns = None  # the latest /clock: the log time of an unstamped message in lockstep
+        self.lost = []  # {"node", "event", "reason", "t"} of each node the launcher said is lost, oldest first
         for t in table:
             self._record(t.name, t.type, t.per_tick, t.publisher != "/metrics")
         self.joined, self.joined_topics = set(), set()  # the controller sets that joined while the graph runs
@@ -99,18 +100,19 @@ class Metrics(GraphNode):
         if self.closed:
             return
         topics = {name for name, _ in self.get_topic_names_and_types()}
-        self.joined |= set(T.runtime_sets(topics, self.joined | {p.strip("/") for p, _ in T.controller_sets(self.graph)}))
+        self.joined |= set(T.runtime_sets(topics, self.graph, self.joined))
         # a set's body level may come up after its struts: every scan looks for its topics
-        for topic in sorted(topics - self.joined_topics):
-            parts = topic.split("/")
-            if len(parts) == 4 and parts[1] in self.joined and parts[2] in T.CORNERS \
-                    and parts[3] in (T.VALVE_COMMAND, T.REQUESTED_FORCE):
-                self.joined_topics.add(topic)
-                self._record(topic, JOINT_STATE, True)
-                if self.view:
-                    self.view.add_topic(topic, JOINT_STATE)
+        for topic in T.runtime_set_topics(topics - self.joined_topics, self.joined):
+            self.joined_topics.add(topic)
+            self._record(topic, JOINT_STATE, True)
+            if self.view:
+                self.view.add_topic(topic, JOINT_STATE)
 
     def on_lost(self, node, event, reason):
+        # every loss goes into the report, a body controller's too (the plant hears only of the
+        # nodes whose commands it applies); t: the sim time the recorder had reached, if any
+        self.lost.append({"node": node, "event": event, "reason": reason,
+                          "t": None if self.clock_ns is None else self.clock_ns * 1e-9})
         if event != "inactive":  # an inactive node still ends with the run and sends its final status
             self.end.gone(node)
 
@@ -127,10 +129,10 @@ class Metrics(GraphNode):
             if self.closed:
                 return
             wall = now()
+            if clock:
+                self.clock_ns = max(0, T.raw_stamp_ns(data))
             if sim_log:
-                t = self.clock_ns if diag else max(0, T.raw_stamp_ns(data))
-                if clock:
-                    self.clock_ns = t
+                t = (self.clock_ns or 0) if diag else max(0, T.raw_stamp_ns(data))
             else:
                 t = wall
             write(topic, data, t, wall)
@@ -215,7 +217,8 @@ class Metrics(GraphNode):
         if not self.closed:
             self.closed = True
             self.bag.update_metadata({"recorded": json.dumps(self.bag.counts),
-                                      "published_by_recorder": json.dumps(self.published)})
+                                      "published_by_recorder": json.dumps(self.published),
+                                      "lost_nodes": json.dumps(self.lost)})
             if self.view:
                 self.bag.update_metadata({"live_view": json.dumps(self.view.summary())})
             self.bag.close()

@@ -116,9 +116,8 @@ class SwapClient:
 
 def set_nodes(graph, prefix):
     """The nodes of the controller set under `prefix` ("" or "/<set>") in a graph's node list."""
-    from suspension_plant.corners import CORNERS
-    wanted = [f"{prefix}/body_controller"] + [f"{prefix}/{c}/strut_controller" for c in CORNERS]
-    return [n for n in wanted if n in graph]
+    from suspension_ros.topics import set_node_names
+    return [n for n in set_node_names(prefix, True) if n in graph]
 
 
 def swap(client, target, retire, timeout):
@@ -167,22 +166,25 @@ def swap(client, target, retire, timeout):
     return event
 
 
-def graph_domain(domain_id):
+def graph_domain(domain_id, command):
     """The ROS domain of the running graph a command talks to: `--domain-id`, else
-    $ROS_DOMAIN_ID, else 0 (ValueError naming a bad $ROS_DOMAIN_ID); discovery on localhost unless
-    ROS_AUTOMATIC_DISCOVERY_RANGE says otherwise."""
+    $ROS_DOMAIN_ID, else 0; discovery on localhost unless ROS_AUTOMATIC_DISCOVERY_RANGE says
+    otherwise. None, after printing the problem as `suspension-sil COMMAND: ...`, when
+    $ROS_DOMAIN_ID is not a domain id (the caller exits with BAD_INPUT)."""
     import warnings
     warnings.filterwarnings("ignore", category=DeprecationWarning)
-    domain = domain_id if domain_id is not None else environment_domain_id() or 0
+    try:
+        domain = domain_id if domain_id is not None else environment_domain_id() or 0
+    except ValueError as exc:
+        print(f"suspension-sil {command}: {exc}", file=sys.stderr)
+        return None
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     return domain
 
 
 def main(args):
-    try:
-        domain = graph_domain(args.domain_id)
-    except ValueError as exc:
-        print(f"suspension-sil swap: {exc}", file=sys.stderr)
+    domain = graph_domain(args.domain_id, "swap")
+    if domain is None:
         return BAD_INPUT
     client = SwapClient(domain)
     try:
