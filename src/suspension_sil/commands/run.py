@@ -83,7 +83,7 @@ def mismatched_topics(report):
     return {t: v for t, v in report["topics"].items() if v["expected"] is not None and v["expected"] != v["recorded"]}
 
 
-#: node-local parameters of the plants (`nodes/plant.py`), not of the configuration, that
+#: node-local parameters of the plants (`suspension_ros.plant_run`), not of the configuration, that
 #: `--set plant.KEY=VALUE` gives both plants on their command line (params.yaml does not hold them)
 PLANT_LOCAL = ("command_timeout", "startup_timeout", "input_timeout")
 
@@ -95,9 +95,10 @@ def plant_local_sets(sets):
     import yaml
 
     from suspension_config.loader import ConfigError
+    from suspension_controller import registry
     from suspension_ros import topics as T
-    from suspension_ros.nodes.plant import PlantNode
-    params = {p.key: p for p in PlantNode.extra_parameters(None, None) if p.key in PLANT_LOCAL}
+    from suspension_ros.plant_run import run_parameters
+    params = {p.key: p for p in run_parameters(registry.names()) if p.key in PLANT_LOCAL}
     rest, args = [], []
     for text in sets:
         name, _, raw = text.partition("=")
