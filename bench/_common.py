@@ -31,6 +31,24 @@ def valve_commands(p, n, dt):
     return 0.05 * p[P.MAX_FLOW] * np.sin(2 * np.pi * np.outer(t, [3.0, 4.0, 5.0, 6.0]))
 
 
+def rk4_heave_acc(p, x0, static_force, road, commands, period, substeps):
+    """The fixed-step plant (`Plant.step`, the plant node's API) driven tick by tick over `road`
+    (n+1, 4) with `commands` (n, 4): (body heave accelerations (n,), the plant with its counters)."""
+    from suspension_plant import model as m
+    from suspension_plant.plant import Plant
+
+    plant = Plant(p, x0, static_force, road[:1], period, substeps)
+    acc = np.empty(commands.shape[0])
+    for k in range(commands.shape[0]):
+        acc[k] = plant.step(commands[k:k + 1], road[k + 1:k + 2])[0, m.Y_HEAVE_ACC]
+    return acc, plant
+
+
+def relative_rms_error(trace, reference):
+    """RMS of the difference over the RMS of the reference."""
+    return np.sqrt(np.mean((trace - reference) ** 2) / np.mean(reference ** 2))
+
+
 def graph_run(composed, duration, sets=(), domain=None, realtime=False, watch=None):
     """One run of the default graph (sliding, paper preset) with `sets`: (report, start-up [s]:
     the call of `launch` to the recorder receiving /clock of tick 0, warm numba cache). watch: a

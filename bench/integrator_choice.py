@@ -8,13 +8,10 @@ and the cost per control tick.
 
 import time
 
-import numpy as np
-
-from _common import preset, rough_road, valve_commands
+from _common import preset, relative_rms_error, rk4_heave_acc, rough_road, valve_commands
 from suspension_plant import model as m
 from suspension_plant.equilibrium import static_state
 from suspension_plant.linearise import jacobian, spectral_radius
-from suspension_plant.plant import Plant
 from suspension_plant.reference import reference_run
 
 DURATION = 2.0
@@ -36,14 +33,11 @@ def main():
               f"h < {2.78 / stiff * 1e3:.3f} ms); Radau {1e6 * radau:.0f} us per tick; "
               f"configured substeps {config.nodes['plant']['substeps']}")
         for substeps in (1, 2, 3, 4, 6, 8):
-            plant = Plant(p, x0, f0, road[:1], dt, substeps)
-            acc = np.empty(n)
             try:
                 start = time.perf_counter()
-                for k in range(n):
-                    acc[k] = plant.step(commands[k:k + 1], road[k + 1:k + 2])[0, m.Y_HEAVE_ACC]
+                acc, _ = rk4_heave_acc(p, x0, f0, road, commands, dt, substeps)
                 cost = (time.perf_counter() - start) / n
-                error = np.sqrt(np.mean((acc - expected) ** 2) / np.mean(expected ** 2))
+                error = relative_rms_error(acc, expected)
                 print(f"  RK4 x{substeps}: relative RMS error {error:.2e}, {1e6 * cost:.1f} us per tick")
             except Exception as exc:  # an unstable step shows as an impossible state
                 print(f"  RK4 x{substeps}: fails: {exc}")

@@ -62,7 +62,7 @@ road_generator:
     kind: paper                        # paper | iso8608 | event
     seed: 1                            # one seed, one road
     power: 1.0e-2                      # P [W], the paper's noise power (two-sided PSD height of xi)
-    gain: 5.0e-5                       # k_road [m], [reconstructed] largest round gain at which the passive paper car survives P = 1 (see docs/model.md)
+    gain: 5.0e-4                       # k_road [m], [reconstructed] largest round gain on which this car at P = 1 does not cavitate and RK4 x4 follows Radau within 1e-2 (1e-3 cavitates; bench/road_gain_accuracy.py, docs/model.md "The road gain")
     cutoff_hz: 30.0                    # f [Hz], eq. 29
     iso_class: C                       # ISO 8608 class A..H
     speed: 20.0                        # [m/s] vehicle speed for ISO 8608 and events
