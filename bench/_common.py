@@ -18,11 +18,15 @@ def preset(name, sets=()):
     return config, P.pack(config.shared), 1.0 / config.shared["control_rate_hz"]
 
 
-def rough_road(config, duration, seed=7, power=1.0):
-    """The top of the paper sweep: P = 1 on the preset's road gain."""
+ACCOUNT_GAIN = 5.0e-5  # [m] the road gain the integrator and the power account were established on (0.49 mm RMS at P = 1)
+
+
+def rough_road(config, duration, seed=7, power=1.0, gain=None):
+    """The top of the paper sweep: P = 1 on the preset's road gain (or on `gain` [m])."""
     rg = config.nodes["road_generator"]
     dt = 1.0 / config.shared["control_rate_hz"]
-    return paper_road(power, duration, dt, gain=rg["gain"], cutoff_hz=rg["cutoff_hz"], seed=seed)
+    gain = rg["gain"] if gain is None else gain
+    return paper_road(power, duration, dt, gain=gain, cutoff_hz=rg["cutoff_hz"], seed=seed)
 
 
 def valve_commands(p, n, dt):

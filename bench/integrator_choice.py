@@ -1,5 +1,6 @@
 """The evidence for the integrator: fixed-step RK4 at several substep counts against scipy's
-Radau (rtol 1e-9, per-state atol) on 2 s of the top of the paper sweep (P = 1) with a valve
+Radau (rtol 1e-9, per-state atol) on 2 s of the paper road at P = 1 on k_road = 5e-5 m, the road
+the substeps were chosen on (bench/road_gain_accuracy.py checks them on each preset's gain), with a valve
 command sequence, for both presets; and the stiffest linearised mode, which bounds the step.
 
 Prints, per preset and substep count, the relative RMS error of the body vertical acceleration
@@ -8,7 +9,7 @@ and the cost per control tick.
 
 import time
 
-from _common import preset, relative_rms_error, rk4_heave_acc, rough_road, valve_commands
+from _common import ACCOUNT_GAIN, preset, relative_rms_error, rk4_heave_acc, rough_road, valve_commands
 from suspension_plant import model as m
 from suspension_plant.equilibrium import static_state
 from suspension_plant.linearise import jacobian, spectral_radius
@@ -20,7 +21,7 @@ DURATION = 2.0
 def main():
     for name in ("paper", "realistic"):
         config, p, dt = preset(name)
-        road = rough_road(config, DURATION)
+        road = rough_road(config, DURATION, gain=ACCOUNT_GAIN)
         n = road.shape[0] - 1
         commands = valve_commands(p, n, dt)
         x0, f0 = static_state(p, road=road[0])

@@ -1,6 +1,7 @@
 """The evidence for `strut.transmission`: does the hydraulic power into the cylinders reach the
-body and wheels? On each preset and each transmission, 2 s of the top of the paper sweep (P = 1)
-with the benches' valve command sequence (5 % of u_max), the struts' power terms recomputed from
+body and wheels? On each preset and each transmission, 2 s of the paper road at P = 1 on
+k_road = 5e-5 m (0.49 mm RMS; on the realistic preset's own 5e-4 m a rear tyre leaves the road,
+outside the account) with the benches' valve command sequence (5 % of u_max), the struts' power terms recomputed from
 the recorded states (`suspension_plant.energy`, docs/model.md "Power balance").
 
 Prints, per preset and transmission:
@@ -16,7 +17,7 @@ Prints, per preset and transmission:
 """
 
 import numpy as np
-from _common import preset, rough_road, valve_commands
+from _common import ACCOUNT_GAIN, preset, rough_road, valve_commands
 
 from metrics.comfort import Trace, compute_metrics
 from suspension_plant import model as m
@@ -42,7 +43,7 @@ def main():
     for name in ("paper", "realistic"):
         for transmission in ("paper", "virtual_work"):
             config, p, dt = preset(name, sets=[f"strut.transmission={transmission}"])
-            road = rough_road(config, DURATION)
+            road = rough_road(config, DURATION, gain=ACCOUNT_GAIN)
             commands = valve_commands(p, road.shape[0] - 1, dt)
             x0, f0 = static_state(p, road=road[0])
             plant = Plant(p, x0, f0, road[:1], dt, config.nodes["plant"]["substeps"])

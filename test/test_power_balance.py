@@ -19,12 +19,14 @@ DURATION = 0.5  # [s]
 
 
 def _run(name, transmission):
-    """0.5 s of P = 1 with a command sequence that moves every strut: (p, dt, states, outputs)."""
+    """0.5 s of P = 1 on k_road = 5e-5 m (0.49 mm RMS, the paper preset's gain; on the realistic
+    preset's own 5e-4 m a rear tyre leaves the road, outside the power account) with a command
+    sequence that moves every strut: (p, dt, states, outputs)."""
     config = preset_config(name, sets=[f"strut.transmission={transmission}"])
     p = P.pack(config.shared)
     dt = 1.0 / config.shared["control_rate_hz"]
     rg = config.nodes["road_generator"]
-    road = paper_road(1.0, DURATION, dt, gain=rg["gain"], cutoff_hz=rg["cutoff_hz"], seed=7)
+    road = paper_road(1.0, DURATION, dt, gain=5.0e-5, cutoff_hz=rg["cutoff_hz"], seed=7)
     t = np.arange(road.shape[0] - 1) * dt
     commands = 0.05 * p[P.MAX_FLOW] * np.sin(2 * np.pi * np.outer(t, [3.0, 4.0, 5.0, 6.0]))
     x0, f0 = static_state(p, road=road[0])
