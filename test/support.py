@@ -27,6 +27,32 @@ def domain():
     return 1 + next(_domains) % 101
 
 
+# ---------------------------------------------------------------- DDS as the reference of CDR bytes
+
+def received_over_dds(messages, domain_id):
+    """[bytes] a raw DDS subscription takes for each message, published on a topic of its own (the
+    reference of the bytes the graph writes itself)."""
+    import rclpy
+    rclpy.init(domain_id=domain_id)
+    try:
+        node = rclpy.create_node("cdr_reference")
+        got = {}
+        for i, msg in enumerate(messages):
+            node.create_subscription(type(msg), f"/cdr_{i}", lambda data, i=i: got.setdefault(i, data), 10, raw=True)
+        pubs = [node.create_publisher(type(msg), f"/cdr_{i}", 10) for i, msg in enumerate(messages)]
+        deadline = time.monotonic() + 30
+        while len(got) < len(messages) and time.monotonic() < deadline:
+            for i, (pub, msg) in enumerate(zip(pubs, messages)):
+                if i not in got and pub.get_subscription_count():
+                    pub.publish(msg)
+            rclpy.spin_once(node, timeout_sec=0.05)
+        node.destroy_node()
+    finally:
+        rclpy.shutdown()
+    assert len(got) == len(messages), "some messages never arrived over DDS"
+    return [got[i] for i in range(len(messages))]
+
+
 # ---------------------------------------------------------------- waiting
 
 

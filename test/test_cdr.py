@@ -5,19 +5,17 @@ subscription, and `cdr.serialize` must give those bytes exactly, for every messa
 graph and for types with the layouts the graph's do not have (booleans, bytes, 1-, 2- and 4-byte
 integers, fixed arrays, nested sequences, empty messages, strings of every length modulo 4)."""
 
-import time
-
 import numpy as np
 import pytest
 
 pytest.importorskip("rclpy")
 
-import rclpy  # noqa: E402
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue  # noqa: E402
 from rclpy.serialization import serialize_message  # noqa: E402
 from sensor_msgs.msg import BatteryState, Image, JointState, NavSatFix  # noqa: E402
 from std_msgs.msg import Bool, ByteMultiArray, Empty, Header, Int8MultiArray  # noqa: E402
 
+from support import received_over_dds  # noqa: E402
 from suspension_ros import topics as T  # noqa: E402
 from suspension_ros.cdr import serialize  # noqa: E402
 
@@ -49,31 +47,9 @@ def _other_layouts():
     ]
 
 
-def _received_over_dds(messages, domain_id):
-    """[bytes] a raw DDS subscription takes for each message, published on a topic of its own."""
-    rclpy.init(domain_id=domain_id)
-    try:
-        node = rclpy.create_node("cdr_reference")
-        got = {}
-        for i, msg in enumerate(messages):
-            node.create_subscription(type(msg), f"/cdr_{i}", lambda data, i=i: got.setdefault(i, data), 10, raw=True)
-        pubs = [node.create_publisher(type(msg), f"/cdr_{i}", 10) for i, msg in enumerate(messages)]
-        deadline = time.monotonic() + 30
-        while len(got) < len(messages) and time.monotonic() < deadline:
-            for i, (pub, msg) in enumerate(zip(pubs, messages)):
-                if i not in got and pub.get_subscription_count():
-                    pub.publish(msg)
-            rclpy.spin_once(node, timeout_sec=0.05)
-        node.destroy_node()
-    finally:
-        rclpy.shutdown()
-    assert len(got) == len(messages), "some messages never arrived over DDS"
-    return [got[i] for i in range(len(messages))]
-
-
 def test_every_message_is_the_cdr_a_dds_subscriber_receives(ros_domain):
     messages = _graph_messages() + _other_layouts()
-    for msg, wire in zip(messages, _received_over_dds(messages, ros_domain())):
+    for msg, wire in zip(messages, received_over_dds(messages, ros_domain())):
         assert serialize(msg) == wire, type(msg).__name__
 
 

@@ -132,3 +132,16 @@ def test_a_drain_gives_the_executor_its_turn_when_its_budget_is_spent():
     n = len(got)
     bus.drain(0.02)
     assert got[n] == n  # it goes on where it stopped, in order
+
+
+def test_bytes_published_reach_raw_subscribers_as_they_are_and_nothing_is_decoded():
+    bus, wire, pub = _one_topic()
+    pub._deserialize = None  # the graph's nodes subscribe raw: decoding here would be a waste (and fail)
+    got = []
+    bus.subscribe("/a", JointState, got.append, raw=True)
+    bus.subscribe("/a", JointState, got.append, raw=True)
+    data = serialize_message(_joint(0.5))
+    pub.publish(data)
+    bus.drain(60.0)
+    assert got[0] is data and got[1] is data
+    assert wire.sent == []

@@ -149,13 +149,13 @@ class ControllerPlumbing:
     def check_parameter_change(self, changes):
         return self.swap.check(changes)
 
-    def on_input(self, slot, msg):
-        k = self.msgs.tick(msg)
+    def on_input(self, slot, k, values):
+        """Input `slot` of tick k came, its values read (`tick_cdr.TickCdr.reader`)."""
         if not self.computing:
             if k >= self.n:  # a set that is not running still ends with the run
                 self.finish()
             return
-        if not self.inputs.put(k, slot, msg):
+        if not self.inputs.put(k, slot, values):
             if slot == 1:
                 self.late_second_input(k)
             return

@@ -4,10 +4,13 @@ communication, which rclpy does not have.
 Through rclpy every message costs a serialisation, a trip through the DDS stack and a wake-up of
 the executor per subscriber: tens of microseconds, about 40 times per control tick. In the
 composed process, a topic that one of the process's own nodes publishes (`local_topics`) goes to
-the process's subscribers directly instead: the message object to ordinary subscribers, its CDR
-bytes (serialised once, by `cdr.serialize`: the bytes DDS delivers, which rclpy's serialize_message
-does not give) to raw ones (the recorder). DDS carries it as well only while a subscriber outside
-the process listens, so a foreign tool still sees the graph.
+the process's subscribers directly instead. What a raw subscriber gets is CDR bytes, what another
+gets a message object: a publisher of bytes (the graph's per-tick messages, `tick_cdr`, which
+every node of the graph subscribes raw) hands its bytes on and decodes them only for an object
+subscriber; a publisher of an object hands it on and serialises it once, by `cdr.serialize` (the
+bytes DDS delivers, which rclpy's serialize_message does not give), only for a raw one. DDS carries
+it as well only while a subscriber outside the process listens, so a foreign tool still sees the
+graph.
 
 Order and re-entrancy. Publishing only queues the deliveries; the process's spin loop runs the
 queue between two executor callbacks (`drain`, at most 10 ms at a time so timers, services and
@@ -17,7 +20,7 @@ everything runs in the order it was published: deterministic.
 
 Contract (as rclcpp's unique_ptr publish): a published message is not mutated afterwards, since
 its subscribers may read it later. The graph's message builders (`topics.Messages`) build a new
-message every time.
+message every time (bytes, `tick_cdr`, cannot change).
 
 Limit: a subscription to a local topic is not a DDS subscription, so a publisher OUTSIDE the
 process on that topic is not heard (run such graphs multi-process).

@@ -309,7 +309,12 @@ def tick_stamp(msg_stamp, k, dt_ns):
 
 def stamp_tick(stamp, dt_ns):
     """The tick index of a stamp."""
-    return int(round((stamp.sec * 1_000_000_000 + stamp.nanosec) / dt_ns))
+    return tick_of(stamp.sec, stamp.nanosec, dt_ns)
+
+
+def tick_of(sec, nanosec, dt_ns):
+    """The tick index of the time sec + nanosec."""
+    return int(round((sec * 1_000_000_000 + nanosec) / dt_ns))
 
 
 def stamp_seconds(stamp):
@@ -327,6 +332,30 @@ def raw_stamp_ns(data):
 # ---------------------------------------------------------------- messages <-> core arrays
 
 _NAN2 = (math.nan, math.nan)
+
+
+def odometry_fields(y):
+    """(pose position.z, orientation (x, y, z, w), twist linear.z, angular.x, angular.y) of the
+    /body/odom of outputs y: heave, roll, pitch (REP 103: -phi) and their rates."""
+    q = quaternion_from_roll_pitch(float(y[m.Y_ROLL]), -float(y[m.Y_PITCH]))
+    return float(y[m.Y_HEAVE]), q, float(y[m.Y_HEAVE_RATE]), float(y[m.Y_ROLL_RATE]), -float(y[m.Y_PITCH_RATE])
+
+
+def accel_fields(y):
+    """(linear.z, angular.x, angular.y) of the /body/accel of outputs y: z_s'', theta'', -phi''."""
+    return float(y[m.Y_HEAVE_ACC]), float(y[m.Y_ROLL_ACC]), -float(y[m.Y_PITCH_ACC])
+
+
+def strut_fields(y, i):
+    """(position, velocity, effort) lists of corner i's strut_state of outputs y."""
+    return ([float(y[m.Y_STROKE + i]), float(y[m.Y_CYL_P + i]), float(y[m.Y_ACC_P + i])],
+            [float(y[m.Y_STROKE_RATE + i]), *_NAN2], [float(y[m.Y_STRUT_FORCE + i]), *_NAN2])
+
+
+def corner_fields(y):
+    """(position, velocity, effort) lists of the /plant/corners of outputs y."""
+    return (y[m.Y_WHEEL_Z:m.Y_WHEEL_Z + 4].tolist(), y[m.Y_VALVE_FLOW:m.Y_VALVE_FLOW + 4].tolist(),
+            y[m.Y_TYRE_FORCE:m.Y_TYRE_FORCE + 4].tolist())
 
 
 class Messages:
@@ -348,14 +377,9 @@ class Messages:
         msg = self.Odometry()
         tick_stamp(msg.header.stamp, k, self.dt_ns)
         msg.header.frame_id, msg.child_frame_id = ODOM_FRAME, BASE_FRAME
-        pose = msg.pose.pose
-        pose.position.z = float(y[m.Y_HEAVE])
-        q = quaternion_from_roll_pitch(float(y[m.Y_ROLL]), -float(y[m.Y_PITCH]))
+        pose, tw = msg.pose.pose, msg.twist.twist
+        pose.position.z, q, tw.linear.z, tw.angular.x, tw.angular.y = odometry_fields(y)
         pose.orientation.x, pose.orientation.y, pose.orientation.z, pose.orientation.w = q
-        tw = msg.twist.twist
-        tw.linear.z = float(y[m.Y_HEAVE_RATE])
-        tw.angular.x = float(y[m.Y_ROLL_RATE])
-        tw.angular.y = -float(y[m.Y_PITCH_RATE])
         return msg
 
     def accel(self, y, k):
@@ -363,9 +387,7 @@ class Messages:
         msg = self.AccelStamped()
         tick_stamp(msg.header.stamp, k, self.dt_ns)
         msg.header.frame_id = BASE_FRAME
-        msg.accel.linear.z = float(y[m.Y_HEAVE_ACC])
-        msg.accel.angular.x = float(y[m.Y_ROLL_ACC])
-        msg.accel.angular.y = -float(y[m.Y_PITCH_ACC])
+        msg.accel.linear.z, msg.accel.angular.x, msg.accel.angular.y = accel_fields(y)
         return msg
 
     def strut_state(self, y, i, k):
@@ -373,18 +395,14 @@ class Messages:
         effort [F_s N, nan, nan]."""
         msg = self.JointState(name=list(STRUT_JOINTS))
         tick_stamp(msg.header.stamp, k, self.dt_ns)
-        msg.position = [float(y[m.Y_STROKE + i]), float(y[m.Y_CYL_P + i]), float(y[m.Y_ACC_P + i])]
-        msg.velocity = [float(y[m.Y_STROKE_RATE + i]), *_NAN2]
-        msg.effort = [float(y[m.Y_STRUT_FORCE + i]), *_NAN2]
+        msg.position, msg.velocity, msg.effort = strut_fields(y, i)
         return msg
 
     def plant_corners(self, y, k):
         """name [fr, fl, rl, rr]; position z_us [m], velocity applied flow u [m^3/s], effort F_t [N]."""
         msg = self.JointState(name=list(CORNERS))
         tick_stamp(msg.header.stamp, k, self.dt_ns)
-        msg.position = y[m.Y_WHEEL_Z:m.Y_WHEEL_Z + 4].tolist()
-        msg.velocity = y[m.Y_VALVE_FLOW:m.Y_VALVE_FLOW + 4].tolist()
-        msg.effort = y[m.Y_TYRE_FORCE:m.Y_TYRE_FORCE + 4].tolist()
+        msg.position, msg.velocity, msg.effort = corner_fields(y)
         return msg
 
     def clock(self, k):
@@ -428,10 +446,15 @@ class Messages:
 
 def odom_values(odom):
     """(heave, roll, pitch, their rates) (6,) in core signs of an Odometry."""
-    o = odom.pose.pose.orientation
-    roll, pitch_rep = roll_pitch_from_quaternion(o.x, o.y, o.z, o.w)
-    tw = odom.twist.twist
-    return np.array((odom.pose.pose.position.z, roll, -pitch_rep, tw.linear.z, tw.angular.x, -tw.angular.y))
+    o, tw = odom.pose.pose.orientation, odom.twist.twist
+    return odom_core(odom.pose.pose.position.z, (o.x, o.y, o.z, o.w), tw.linear.z, tw.angular.x, tw.angular.y)
+
+
+def odom_core(z, q, vz, wx, wy):
+    """`odom_values` of an Odometry's position.z, orientation q (x, y, z, w), twist linear.z,
+    angular.x, angular.y."""
+    roll, pitch_rep = roll_pitch_from_quaternion(*q)
+    return np.array((z, roll, -pitch_rep, vz, wx, -wy))
 
 
 def accel_values(accel):
@@ -475,7 +498,12 @@ def valve_flow(msg):
 def accel_core(msg):
     """(z_s'', theta'', phi'') in core signs of an AccelStamped."""
     a = msg.accel
-    return a.linear.z, a.angular.x, -a.angular.y
+    return accel_of(a.linear.z, a.angular.x, a.angular.y)
+
+
+def accel_of(linear_z, angular_x, angular_y):
+    """`accel_core` of an AccelStamped's accel.linear.z, angular.x, angular.y."""
+    return linear_z, angular_x, -angular_y
 
 
 __all__ = ["CORNERS", "N_CORNERS", "Messages", "Topic", "topics", "node_keys", "table_markdown"]

@@ -6,6 +6,7 @@ hot-standby set (its requested forces then go to that set's strut controllers on
 
 import sys
 
+import numpy as np
 from geometry_msgs.msg import AccelStamped
 from nav_msgs.msg import Odometry
 from sensor_msgs.msg import JointState
@@ -15,6 +16,7 @@ from suspension_controller.settings import BODY_SECTION
 from suspension_ros import topics as T
 from suspension_ros.controller_node import ControllerPlumbing, LawSwap, chosen_controller, lifecycle_params
 from suspension_ros.node_base import LifecycleGraphNode, main_for
+from suspension_ros.tick_cdr import TickCdr
 
 
 class BodyController(ControllerPlumbing, LifecycleGraphNode):
@@ -31,22 +33,23 @@ class BodyController(ControllerPlumbing, LifecycleGraphNode):
         super().__init__("body_controller", args, cli_args)
         rate = self.config.shared["control_rate_hz"]
         self.n = int(round(self.param("duration") * rate))
-        self.msgs = T.Messages(T.period_ns(rate))
+        self.msgs = TickCdr(T.period_ns(rate))
         self.make = lambda spec, model, s: spec.make_body_law(model, s, 1.0 / rate)  # noqa: E731
         self.swap = LawSwap(self, BODY_SECTION, self.make)
         prefix = self.get_namespace().rstrip("/")
         qos = T.tick_qos()
         self.pubs = [self.graph_publisher(JointState, prefix + T.corner_topic(c, T.REQUESTED_FORCE), qos,
                                           lifecycle=True) for c in T.CORNERS]
-        self.create_subscription(Odometry, "/body/odom", lambda m: self.on_input(0, m), qos)
-        self.create_subscription(AccelStamped, "/body/accel", lambda m: self.on_input(1, m), qos)
+        read_odom, read_accel = self.msgs.reader("odometry"), self.msgs.reader("accel")
+        self.create_subscription(Odometry, "/body/odom", lambda data: self.on_input(0, *read_odom(data)), qos, raw=True)
+        self.create_subscription(AccelStamped, "/body/accel", lambda data: self.on_input(1, *read_accel(data)), qos,
+                                 raw=True)
         self.start_inputs(("/body/odom", "/body/accel"))
 
     def process(self):
         for k, odom, accel in self.inputs.complete():
             self.law = self.swap.take(self.law)
-            body = T.body_measurement(self.received_values(0, k, T.odom_values(odom)),
-                                      self.received_values(1, k, T.accel_values(accel)))
+            body = T.body_measurement(self.received_values(0, k, odom), self.received_values(1, k, np.array(accel)))
             force, rate = self.law.step(body)
             for i, pub in enumerate(self.pubs):
                 self.send(*pub, self.msgs.requested_force(force[0, i], rate[0, i], k))

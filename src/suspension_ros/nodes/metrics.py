@@ -24,7 +24,6 @@ import sys
 import time
 
 from diagnostic_msgs.msg import DiagnosticArray
-from geometry_msgs.msg import AccelStamped
 from rclpy.serialization import deserialize_message
 from std_msgs.msg import Header
 
@@ -35,6 +34,7 @@ from suspension_ros.cdr import serialize
 from suspension_ros.live_view import LiveView
 from suspension_ros.node_base import GraphNode, main_for
 from suspension_ros.recording import Acknowledgements, LiveComfort, RunEnd, acknowledged_topics, run_metadata
+from suspension_ros.tick_cdr import TickCdr
 
 #: how often [s] the recorder looks for controller sets that joined the running graph
 SET_SCAN_S = 0.5
@@ -122,6 +122,7 @@ class Metrics(GraphNode):
             topic == T.DIAGNOSTICS
         offer = self.view.offer if self.view else None
         now, clock, sim_log = time.time_ns, topic == T.CLOCK, self.sim_log
+        read_accel = TickCdr(self.dt_ns).reader("accel")
 
         def callback(data):
             # rclpy's EventsExecutor cannot pass MessageInfo to raw callbacks: the send time is not
@@ -143,7 +144,7 @@ class Metrics(GraphNode):
                 if self.acks.recorded(topic, k):
                     self.send_ack()
                 if accel:
-                    self.comfort.add(topic, k, T.accel_core(deserialize_message(data, AccelStamped)))
+                    self.comfort.add(topic, k, read_accel(data)[1])
             elif diag:
                 for st in deserialize_message(data, DiagnosticArray).status:
                     status = T.diagnostic_status(st)

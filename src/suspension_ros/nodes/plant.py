@@ -33,6 +33,7 @@ from suspension_ros.fault_injection import FaultSpecError, parse_faults, receive
 from suspension_ros.lockstep import Lockstep
 from suspension_ros.node_base import GraphNode, main_for
 from suspension_ros.plant_run import LIVE, Applied, Finished, PlantRun, ReferenceLost, run_parameters
+from suspension_ros.tick_cdr import TickCdr
 
 #: how often [s] the plant looks for controller sets that joined the running graph
 SET_SCAN_S = 0.5
@@ -51,11 +52,15 @@ class PlantNode(GraphNode):
         self.is_passive, realtime = self.param("passive"), self.param("realtime") and not self.param("passive")
         rate, qos = self.config.shared["control_rate_hz"], T.tick_qos()
         n, self.msgs = int(round(self.param("duration") * rate)), T.Messages(T.period_ns(rate))
+        self.cdr = TickCdr(self.msgs.dt_ns)  # the per-tick messages, as bytes
+        self.read_road, self.read_command = self.cdr.reader("road"), self.cdr.reader("valve_command")
         self.corner_of = {}  # node fqn -> (set index, corner index) of the valve command it publishes
         self.accel_pub = self.graph_publisher(AccelStamped, T.BODY_ACCEL, qos)
         schedule, recorder_lag = (), None
         if self.is_passive:
-            self.create_subscription(Clock, T.CLOCK, self.on_clock, T.clock_qos())
+            read_clock = self.cdr.reader("clock")
+            self.create_subscription(Clock, T.CLOCK, lambda data: self.on_clock(read_clock(data)), T.clock_qos(),
+                                     raw=True)
         else:
             self.clock_pub = self.graph_publisher(Clock, T.CLOCK, T.clock_qos())
             self.odom_pub = self.graph_publisher(Odometry, T.BODY_ODOM, qos)
@@ -67,7 +72,7 @@ class PlantNode(GraphNode):
             if "/metrics" in self.graph and not realtime and self.param("recorder_lag") > 0:
                 recorder_lag = self.param("recorder_lag")
                 self.create_subscription(Header, T.RECORDER_ACK, self.on_ack, T.status_qos())
-        self.create_subscription(JointState, T.ROAD, self.on_road, qos)
+        self.create_subscription(JointState, T.ROAD, lambda data: self.on_road(*self.read_road(data)), qos, raw=True)
         self.lost = []  # "node: reason" of each lost node the plant heard of
         self.gate = Lockstep(n, 1.0 / rate, self.selector, schedule, realtime, recorder_lag,
                              startup_timeout=self.param("startup_timeout"),
@@ -106,7 +111,8 @@ class PlantNode(GraphNode):
         for i, (topic, node) in enumerate(topics):
             self.command_faults[j, i] = received(self.fault_specs, topic, self.n)
             self.corner_of[node] = (j, i)
-            self.create_subscription(JointState, topic, lambda msg, j=j, i=i: self.on_command(j, i, msg), T.tick_qos())
+            self.create_subscription(JointState, topic, lambda data, j=j, i=i: self.on_command(
+                j, i, *self.read_command(data)), T.tick_qos(), raw=True)
 
     def discover_sets(self):
         """Controller sets that joined the running graph (their four valve commands have appeared):
@@ -133,12 +139,12 @@ class PlantNode(GraphNode):
         self.publish_diagnostics()
         self.advance()
 
-    def on_road(self, msg):
-        self.gate.road_sample(self.msgs.tick(msg), T.road_values(msg), time.monotonic())
+    def on_road(self, k, heights):
+        self.gate.road_sample(k, heights, time.monotonic())
         self.advance()
 
-    def on_command(self, j, i, msg):
-        k, flow, faults = self.msgs.tick(msg), T.valve_flow(msg), self.command_faults[j, i]
+    def on_command(self, j, i, k, flow):
+        faults = self.command_faults[j, i]
         if faults is not None:
             flow = float(faults.receive(k, (flow,))[0])
         self.gate.command(j, i, k, flow, time.monotonic())
@@ -149,8 +155,8 @@ class PlantNode(GraphNode):
         self.gate.recorder_ack(T.stamp_tick(msg.stamp, self.msgs.dt_ns), time.monotonic())
         self.advance()
 
-    def on_clock(self, msg):
-        self.gate.clock_at(T.stamp_tick(msg.clock, self.msgs.dt_ns))
+    def on_clock(self, k):
+        self.gate.clock_at(k)
         self.advance()
 
     def _discovered(self):
@@ -220,7 +226,7 @@ class PlantNode(GraphNode):
             self.publish_diagnostics()
 
     def publish_outputs(self):
-        y, k, msgs = self.run.plant.outputs[0], self.gate.k, self.msgs
+        y, k, msgs = self.run.plant.outputs[0], self.gate.k, self.cdr
         # the body controller's inputs first: its chain to the struts is the longest of the tick
         if not self.is_passive:
             self.send(*self.odom_pub, msgs.odometry(y, k))

@@ -17,6 +17,7 @@ from suspension_config.scenario import scenario_road
 from suspension_params import INT, STR, Param
 from suspension_ros import topics as T
 from suspension_ros.node_base import GraphNode, main_for
+from suspension_ros.tick_cdr import TickCdr
 
 
 class RoadGenerator(GraphNode):
@@ -36,15 +37,16 @@ class RoadGenerator(GraphNode):
         except BagError as exc:  # it names the file and what is wrong
             raise SystemExit(f"{self.get_fully_qualified_name()}: {exc}") from None
         self.n = self.road.shape[0] - 1
-        self.msgs = T.Messages(self.dt_ns)
+        self.msgs = TickCdr(self.dt_ns)
         self.pub = self.graph_publisher(JointState, T.ROAD, T.tick_qos())
-        self.create_subscription(Clock, T.CLOCK, self.on_clock, T.clock_qos())
+        read_clock = self.msgs.reader("clock")
+        self.create_subscription(Clock, T.CLOCK, lambda data: self.on_clock(read_clock(data)), T.clock_qos(), raw=True)
         self.next = 0        # next sample to publish
         self.allowed = -1    # highest sample the clock allows
         self.open_when_discovered(lambda: self.publish_up_to(1 + self.param("lookahead")), 0.01)
 
-    def on_clock(self, msg):
-        self.publish_up_to(T.stamp_tick(msg.clock, self.dt_ns) + 1 + self.param("lookahead"))
+    def on_clock(self, k):
+        self.publish_up_to(k + 1 + self.param("lookahead"))
 
     def publish_up_to(self, k):
         self.allowed = max(self.allowed, min(k, self.n))

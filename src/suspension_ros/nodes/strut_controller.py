@@ -24,6 +24,7 @@ from suspension_plant.corners import CORNERS
 from suspension_ros import topics as T
 from suspension_ros.controller_node import ControllerPlumbing, LawSwap, chosen_controller, lifecycle_params
 from suspension_ros.node_base import LifecycleGraphNode, main_for
+from suspension_ros.tick_cdr import TickCdr
 from suspension_ros.tick_inputs import BodyPresence
 
 
@@ -41,7 +42,7 @@ class StrutController(ControllerPlumbing, LifecycleGraphNode):
         super().__init__("strut_controller", args, cli_args)
         rate = self.config.shared["control_rate_hz"]
         self.n = int(round(self.param("duration") * rate))
-        self.msgs = T.Messages(T.period_ns(rate))
+        self.msgs = TickCdr(T.period_ns(rate))
         self.corner = self.param("corner")
         self.index = CORNERS.index(self.corner)
         self.make = lambda spec, model, s: spec.make_strut_law(model, s, 1.0 / rate, (self.index,))  # noqa: E731
@@ -54,9 +55,12 @@ class StrutController(ControllerPlumbing, LifecycleGraphNode):
                                         lifecycle=True)
         state_topic = T.corner_topic(self.corner, T.STRUT_STATE)
         request_topic = prefix + T.corner_topic(self.corner, T.REQUESTED_FORCE) if self.has_request else None
-        self.create_subscription(JointState, state_topic, lambda m: self.on_input(0, m), qos)
+        read_state, read_request = self.msgs.reader("strut_state"), self.msgs.reader("requested_force")
+        self.create_subscription(JointState, state_topic, lambda data: self.on_input(0, *read_state(data)), qos,
+                                 raw=True)
         if self.has_request:
-            self.create_subscription(JointState, request_topic, lambda m: self.on_input(1, m), qos)
+            self.create_subscription(JointState, request_topic, lambda data: self.on_input(1, *read_request(data)),
+                                     qos, raw=True)
         self.body_lost = False   # ticks are computed with the static force
         self.body = BodyPresence()
         self.state_tick = -1     # the latest strut state received
@@ -93,7 +97,7 @@ class StrutController(ControllerPlumbing, LifecycleGraphNode):
         if self.body.waited_for:
             self.body_back()
         self.request_tick = k
-        values = self.received_values(1, k, T.requested_values(request))
+        values = self.received_values(1, k, request)
         return values[:1].reshape(1, 1), values[1:].reshape(1, 1)
 
     def on_lost(self, node, event, reason):
@@ -102,13 +106,12 @@ class StrutController(ControllerPlumbing, LifecycleGraphNode):
         self.get_logger().warning(f"{node} lost ({reason}): ticks no longer wait for its requested force")
         self.process()
 
-    def on_input(self, slot, msg):
-        k = self.msgs.tick(msg)
+    def on_input(self, slot, k, values):
         if slot == 0:
             self.state_tick = max(self.state_tick, k)
         else:
             self.body.request(k)
-        super().on_input(slot, msg)
+        super().on_input(slot, k, values)
 
     def late_second_input(self, k):
         if self.body.waited_for:
@@ -124,7 +127,7 @@ class StrutController(ControllerPlumbing, LifecycleGraphNode):
         if not (self.ready and self.computing):
             return
         for k, state, request in self.inputs.complete(without_second=not self.body.waited_for):
-            strut = T.strut_measurement(self.received_values(0, k, T.strut_values(state)), self.index)
+            strut = T.strut_measurement(self.received_values(0, k, state), self.index)
             force, rate = self.requested(k, request)
             self.law = self.swap.take(self.law)
             u = self.law.step(strut, force, rate)
