@@ -2,7 +2,9 @@
 excluded), every node its own process and all nodes in one process; the start-up of each (the
 call of the launcher to tick 0, warm numba cache) and, from the multi-process run, where a tick's
 CPU goes: per node (sampled from /proc), and split into numerics, message building,
-(de)serialisation, the recorder, and the rest (DDS, wake-ups, executors, callbacks) per delivery.
+(de)serialisation (as the nodes do it: bytes built and read by `tick_cdr`; rclpy's message
+objects for comparison), the recorder, and the rest (DDS, wake-ups, executors, callbacks) per
+delivery.
 
     python bench/graph_speed.py [--duration 10] [--set control_rate_hz=500]
 
@@ -88,21 +90,27 @@ def _per_call(fn, repeat=2000):
 
 
 def message_costs(dt):
-    """[s] per message of building, serialising and deserialising the per-tick messages, by topic
-    kind (the plant's outputs with a real output vector, the controllers' requests and commands)."""
+    """{kind: (build, serialise, deserialise)} [s] per message of the per-tick messages (the plant's
+    outputs with a real output vector, the controllers' requests and commands), as the graph's
+    nodes do it (`tick_cdr`: the bytes are built directly, serialising is part of building; a
+    reader reads the fields its node uses; plant_corners has none, only the recorder takes it) and,
+    for comparison, as rclpy does (message constructor, serialize_message, deserialize_message)."""
     from rclpy.serialization import deserialize_message, serialize_message
-    msgs, y = T.Messages(int(round(dt * 1e9))), np.linspace(0.1, 1.0, m.N_OUT)
-    builders = {"odometry": lambda: msgs.odometry(y, 7), "accel": lambda: msgs.accel(y, 7),
-                "strut_state": lambda: msgs.strut_state(y, 1, 7), "plant_corners": lambda: msgs.plant_corners(y, 7),
-                "road": lambda: msgs.road(y[:4], 7), "requested_force": lambda: msgs.requested_force(1.0, 2.0, 7),
-                "clock": lambda: msgs.clock(7)}
-    costs = {}
-    for kind, build in builders.items():
-        msg = build()
-        data = serialize_message(msg)
-        costs[kind] = (_per_call(build), _per_call(lambda: serialize_message(msg)),
-                       _per_call(lambda: deserialize_message(data, type(msg))))
-    return costs
+
+    from suspension_ros.tick_cdr import TickCdr
+    dt_ns = int(round(dt * 1e9))
+    msgs, cdr, y = T.Messages(dt_ns), TickCdr(dt_ns), np.linspace(0.1, 1.0, m.N_OUT)
+    arguments = {"odometry": (y, 7), "accel": (y, 7), "strut_state": (y, 1, 7), "plant_corners": (y, 7),
+                 "road": (y[:4], 7), "requested_force": (1.0, 2.0, 7), "valve_command": (3e-5, 7), "clock": (7,)}
+    graph, objects = {}, {}
+    for kind, args in arguments.items():
+        msg, data = getattr(msgs, kind)(*args), getattr(cdr, kind)(*args)
+        read = cdr.reader(kind) if kind != "plant_corners" else None
+        graph[kind] = (_per_call(lambda: getattr(cdr, kind)(*args)), 0.0, _per_call(lambda: read(data)) if read else 0.0)
+        wire = serialize_message(msg)
+        objects[kind] = (_per_call(lambda: getattr(msgs, kind)(*args)), _per_call(lambda: serialize_message(msg)),
+                         _per_call(lambda: deserialize_message(wire, type(msg))))
+    return graph, objects
 
 
 def numerics_per_tick(duration, sets):
@@ -131,7 +139,7 @@ def breakdown(duration, sets):
     deliveries = sum(len(t.subscribers) for t in table if t.per_tick)
     messages = sum(1 for t in table if t.per_tick)
     decoded = sum(1 for t in table if t.per_tick for who in t.subscribers if who != "/metrics")  # raw bytes there
-    costs = message_costs(dt)
+    costs, objects = message_costs(dt)
     mean = np.mean(list(costs.values()), axis=0)  # build, serialise, deserialise of a typical message
     numerics = numerics_per_tick(duration, sets)
     recorder = nodes.get("/metrics", 0.0) / n
@@ -145,8 +153,9 @@ def breakdown(duration, sets):
           f"{1e6 * ser:.0f} us, deserialising {1e6 * de:.0f} us ({decoded} decoded; the recorder keeps raw bytes), "
           f"recorder {1e6 * recorder:.0f} us, the rest {1e6 * rest:.0f} us "
           f"({1e6 * rest / deliveries:.0f} us per delivery: DDS, wake-up, executor, callback)")
-    print("  per message [us] (build, serialise, deserialise): " + ", ".join(
-        f"{kind} {1e6 * b:.1f}/{1e6 * s:.1f}/{1e6 * d:.1f}" for kind, (b, s, d) in costs.items()))
+    for what, table in (("the graph's bytes, tick_cdr", costs), ("rclpy objects", objects)):
+        print(f"  per message [us] (build, serialise, deserialise), {what}: " + ", ".join(
+            f"{kind} {1e6 * b:.1f}/{1e6 * s:.1f}/{1e6 * d:.1f}" for kind, (b, s, d) in table.items()))
 
 
 def main(argv=None):
