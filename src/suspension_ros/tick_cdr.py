@@ -6,7 +6,12 @@ each one cost a message object (the constructor and field setters, 7-11 us), its
 composed, serialize_message alone was 19 % of the process's time. Here a message is one
 `struct.pack` of its stamp and doubles between precomputed constant bytes (encapsulation, header
 frame_id, joint names, sequence counts, padding), and a reader checks those constant bytes and
-unpacks only the doubles: about 1-2 us either way (bench/graph_speed.py prints both).
+unpacks only the doubles. bench/graph_speed.py prints both paths; back to back on a loaded 2-core
+machine (2026-12-19): a message built as bytes in 1-4 us where rclpy's object and
+serialize_message took 10-50 us, read in 0.5-5 us where deserialize_message took 9-92 us; per
+tick, multi-process, building and (de)serialising went from 450-1000 us to 50-100 us of CPU, the
+recorder from 1.8-2.7 ms to 1.4-1.8 ms (real-time factor, too noisy there to say more than not
+worse: multi-process 0.05-0.09 against 0.04-0.06, composed 0.62-1.77 against 0.48-0.57).
 
 Exact. The bytes are those a DDS subscriber receives for the message `topics.Messages` builds from
 the same values (`cdr` explains that layout; test_tick_cdr checks them against real DDS delivery
