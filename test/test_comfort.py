@@ -143,6 +143,7 @@ def test_scores_accelerations_and_counters_in_the_full_result():
     m = out["metrics"]
     assert out["Jc"] == pytest.approx(0.5, rel=1e-12)
     assert out["Ja"] == pytest.approx(0.2 / (0.4 / math.sqrt(2.0)), rel=1e-12)
+    assert out["Wk"] == pytest.approx(0.5, rel=1e-9)  # the passive heave is twice the active one: so is its Wk
     assert m["rms_body_acc_m_s2"] == pytest.approx(0.5 / math.sqrt(2.0), rel=1e-12)
     assert m["rms_angular_acc_rad_s2"] == pytest.approx(0.2, rel=1e-12)
     assert m["rms_roll_acc_rad_s2"] == pytest.approx(0.2 / math.sqrt(2.0), rel=1e-12)
@@ -163,7 +164,7 @@ def test_scores_accelerations_and_counters_in_the_full_result():
 def test_schema_is_exact_documented_and_json_plain():
     active, passive, stroke_max, static, _ = corner_trace()
     out = compute_metrics(active, passive, stroke_max, static, WARMUP)
-    assert set(out) == {"Jc", "Ja", "window_s", "reference_fault", "metrics"} == set(SCORE_DOCS) | {"metrics"}
+    assert set(out) == {"Jc", "Ja", "Wk", "window_s", "reference_fault", "metrics"} == set(SCORE_DOCS) | {"metrics"}
     assert out["window_s"] == [WARMUP, pytest.approx(10.5)] and out["reference_fault"] is None
     assert list(out["metrics"]) == list(METRIC_DOCS)
     for key, value in out["metrics"].items():

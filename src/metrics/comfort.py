@@ -32,6 +32,8 @@ SCORE_DOCS = {
     "Jc": ("-", "heave comfort index RMS(z_s'')/RMS(z_s''*), eq. 30, over `window_s`; < 1 beats passive; "
            "null if the window is empty"),
     "Ja": ("-", "angular comfort index RMS(a'')/RMS(a''*), a'' = sqrt(theta''^2 + phi''^2), eq. 30, over `window_s`"),
+    "Wk": ("-", "ISO 2631-1 Wk-weighted ratio Wk_RMS(z_s'')/Wk_RMS(z_s''*) over `window_s`: Jc as a seated person "
+           "feels it (0.5 to 80 Hz weighted); null if the window is empty or the rate cannot carry the Wk band"),
     "window_s": ("s", "[t0, t1] the comparisons with passive are over: the warm-up's end to the end of the run, or "
                  "to the passive twin's fault time t_f; null if the twin faulted within the warm-up"),
     "reference_fault": ("-", "null, or {message, t} of the passive twin's impossible state at t = t_f [s] "
@@ -228,9 +230,9 @@ def compute_metrics(active, passive, stroke_max, static_tyre_load, warmup=DEFAUL
     Returns
     -------
     dict
-        {"Jc", "Ja", "window_s", "reference_fault", "metrics": {key: float | list}}, keys and
+        {"Jc", "Ja", "Wk", "window_s", "reference_fault", "metrics": {key: float | list}}, keys and
         units in SCORE_DOCS and METRIC_DOCS, per-corner lists in the order fr, fl, rl, rr; plain
-        Python values; Jc, Ja, window_s and the passive_* metrics None if the window is empty.
+        Python values; Jc, Ja, Wk, window_s and the passive_* metrics None if the window is empty.
     """
     dt = active.dt
     n = active.n_samples
@@ -279,8 +281,11 @@ def compute_metrics(active, passive, stroke_max, static_tyre_load, warmup=DEFAUL
         "warmup_s": float(warmup),
     }
     if not compared:
-        return {"Jc": None, "Ja": None, "window_s": None, "reference_fault": reference_fault, "metrics": metrics}
-    return {"Jc": jc(both, passive, warmup), "Ja": ja(both, passive, warmup), "window_s": [float(warmup), t_end],
+        return {"Jc": None, "Ja": None, "Wk": None, "window_s": None, "reference_fault": reference_fault,
+                "metrics": metrics}
+    weighted = (_weighted_rms(both, warmup), metrics["passive_wk_rms_m_s2"])
+    return {"Jc": jc(both, passive, warmup), "Ja": ja(both, passive, warmup),
+            "Wk": None if None in weighted else weighted[0] / weighted[1], "window_s": [float(warmup), t_end],
             "reference_fault": reference_fault, "metrics": metrics}
 
 

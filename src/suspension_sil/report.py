@@ -204,6 +204,7 @@ def swap_segments(active, passive, swaps, controller, n, dt, warmup, metrics, re
         fault = None if valid >= b else {**reference_fault, "t": reference_fault["t"] - a * dt}  # from the stretch's start
         result = metrics(cut(active, b), cut(passive, min(valid, b)) if valid > a else None, w, fault)
         out.append({"controller": name, "start": a * dt, "end": b * dt, "Jc": result["Jc"], "Ja": result["Ja"],
+                    "Wk": result["Wk"],
                     "metrics": {k: v for k, v in result["metrics"].items() if k not in WHOLE_RUN}})
     return out
 

@@ -104,7 +104,7 @@ def run_passive(config, roads, start):
 
 
 def evaluate(config, active, passive, b=0, reference_fault=None):
-    """{"Jc", "Ja", "window_s", "reference_fault", "metrics"} of scenario b of an active run
+    """{"Jc", "Ja", "Wk", "window_s", "reference_fault", "metrics"} of scenario b of an active run
     against its passive twin (from `run_passive`: cut short at its `reference_fault`)."""
     p = P.pack(config.shared)
     static_tyre = active.static_force[b] + p[P.WHEEL_MASS] * p[P.GRAVITY]

@@ -74,10 +74,12 @@ class SweepResult:
         """Means over seeds and per-seed arrays (seeds, values) of Jc and Ja for one controller;
         NaN where a run reached an impossible state (its row says which), or its passive twin did
         within the warm-up (over the window before the twin's fault if after)."""
-        def grid(key):
-            return np.array([[_number(self._row(controller, v, s)[key]) for v in self.values] for s in self.seeds])
-        jc, ja = grid("Jc"), grid("Ja")
+        jc, ja = self.grid(controller, "Jc"), self.grid(controller, "Ja")
         return jc.mean(axis=0), ja.mean(axis=0), jc, ja
+
+    def grid(self, controller, key):
+        """The (seeds, values) array of a row key of one controller, NaN where it is null."""
+        return np.array([[_number(self._row(controller, v, s)[key]) for v in self.values] for s in self.seeds])
 
     def faults(self, controller, key="fault"):
         """[(value, seed, message)] of the runs that reached an impossible state (key
@@ -165,7 +167,7 @@ def _on_cluster(client, tasks, progress):
 
 
 def _failed(controller, value, seed, message):
-    return {"controller": controller, "value": value, "seed": seed, "Jc": None, "Ja": None, "fault": message}
+    return {"controller": controller, "value": value, "seed": seed, "Jc": None, "Ja": None, "Wk": None, "fault": message}
 
 
 def _point(config, controller, value, seeds, roads):
@@ -190,7 +192,8 @@ def _rows(config, controller, value, seeds, roads):
 def _row(controller, value, seed, result):
     m = result["metrics"]
     window = result["window_s"] or (None, None)
-    row = {"controller": controller, "value": value, "seed": seed, "Jc": result["Jc"], "Ja": result["Ja"], "fault": "",
+    row = {"controller": controller, "value": value, "seed": seed, "Jc": result["Jc"], "Ja": result["Ja"],
+           "Wk": result["Wk"], "fault": "",
            "reference_fault": (result["reference_fault"] or {}).get("message", ""),
            "window_start_s": window[0], "window_end_s": window[1],
            "rms_body_acc_m_s2": m["rms_body_acc_m_s2"], "passive_rms_body_acc_m_s2": m["passive_rms_body_acc_m_s2"],
@@ -236,8 +239,9 @@ def report(result):
     controllers = {}
     for controller in dict.fromkeys(r["controller"] for r in result.rows):
         jc, ja, jc_s, ja_s = result.summary(controller)
+        wk = result.grid(controller, "Wk")
         entry = {result.axis.name: [float(v) for v in result.values], "Jc": _json(jc), "Ja": _json(ja),
-                 "Jc_seeds": _json(jc_s), "Ja_seeds": _json(ja_s),
+                 "Wk": _json(wk.mean(axis=0)), "Jc_seeds": _json(jc_s), "Ja_seeds": _json(ja_s),
                  **{name: [{"value": float(v), "seed": s, "message": msg} for v, s, msg in result.faults(controller, key)]
                     for name, key in (("faults", "fault"), ("reference_faults", "reference_fault"))}}
         if result.axis.name == "power":

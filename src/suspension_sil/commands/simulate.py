@@ -16,7 +16,7 @@ from ..simulate import evaluate, run, run_passive
 def add_parser(sub):
     p = sub.add_parser("simulate", help="one closed-loop run (batch simulator) with metrics against passive")
     add_scenario_arguments(p)
-    p.add_argument("--json", action="store_true", help="print one JSON object {Jc, Ja, metrics}")
+    p.add_argument("--json", action="store_true", help="print one JSON object {Jc, Ja, Wk, metrics}")
     p.add_argument("--out", default="out/simulate", metavar="DIR",
                    help="folder for simulate.png and result.json (default %(default)s)")
     add_force_option(p, "simulate.png and result.json")
@@ -72,13 +72,14 @@ def summary(result):
 
 
 def _scores(result):
+    wk = "" if result["Wk"] is None else f"   Wk = {result['Wk']:.4f}"
     if result.get("reference_fault") is None:
-        return f"  Jc = {result['Jc']:.4f}   Ja = {result['Ja']:.4f}   (passive = 1)"
+        return f"  Jc = {result['Jc']:.4f}   Ja = {result['Ja']:.4f}{wk}   (passive = 1)"
     fault, window = result["reference_fault"], result["window_s"]
     said = f"the passive twin faulted at t = {fault['t']:.4f} s: {fault['message']}"
     if window is None:
         return f"  Jc, Ja: none ({said}, within the warm-up)"
-    return (f"  Jc = {result['Jc']:.4f}   Ja = {result['Ja']:.4f}   (passive = 1) over {window[0]:g}-{window[1]:g} s "
+    return (f"  Jc = {result['Jc']:.4f}   Ja = {result['Ja']:.4f}{wk}   (passive = 1) over {window[0]:g}-{window[1]:g} s "
             f"only ({said})")
 
 
