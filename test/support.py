@@ -106,6 +106,52 @@ def processes_mentioning(text):
     return [pid for pid, (_, argv) in processes().items() if any(text in a for a in argv)]
 
 
+def _inet_address(hex_address):
+    """'127.0.0.1:7412' or '[::]:7400' from /proc/net/{udp,tcp}[6]'s local address field (the
+    address in host byte order per 32-bit word, the port big-endian hex)."""
+    import ipaddress
+    import socket
+    import struct
+    address, port = hex_address.split(":")
+    raw = b"".join(struct.pack("=I", int(address[i:i + 8], 16)) for i in range(0, len(address), 8))
+    ip = socket.inet_ntop(socket.AF_INET if len(raw) == 4 else socket.AF_INET6, raw)
+    return f"{ip}:{int(port, 16)}" if ipaddress.ip_address(ip).version == 4 else f"[{ip}]:{int(port, 16)}"
+
+
+def sockets(pid):
+    """[(kind, local address)] of every socket process `pid` holds open: kind "udp", "udp6", "tcp",
+    "tcp6" with the address as 'ip:port', "unix" with its path ('' when unnamed), "netlink", "raw",
+    "raw6", "packet" with the socket's inode, and "unbound" with its inode for a socket in none of
+    these tables: the kernel lists an inet socket once it is bound (or connected), so one it does not
+    list has no address and receives nothing. Read from /proc/<pid>/fd and the tables of the
+    process's own network namespace (/proc/<pid>/net/...)."""
+    inodes = set()
+    for fd in os.listdir(f"/proc/{pid}/fd"):
+        try:
+            target = os.readlink(f"/proc/{pid}/fd/{fd}")
+        except OSError:  # closed meanwhile
+            continue
+        if target.startswith("socket:["):
+            inodes.add(target[8:-1])
+    # the inode's column in each table, and how a row gives the address reported
+    tables = {"udp": (9, lambda r: _inet_address(r[1])), "udp6": (9, lambda r: _inet_address(r[1])),
+              "tcp": (9, lambda r: _inet_address(r[1])), "tcp6": (9, lambda r: _inet_address(r[1])),
+              "unix": (6, lambda r: r[7] if len(r) > 7 else ""), "netlink": (9, lambda r: r[9]),
+              "raw": (9, lambda r: r[9]), "raw6": (9, lambda r: r[9]), "packet": (8, lambda r: r[8])}
+    found = []
+    for kind, (column, address) in tables.items():
+        try:
+            with open(f"/proc/{pid}/net/{kind}") as f:
+                rows = [line.split() for line in f.readlines()[1:]]
+        except FileNotFoundError:  # a protocol this kernel lacks
+            continue
+        for row in rows:
+            if len(row) > column and row[column] in inodes:
+                inodes.discard(row[column])
+                found.append((kind, address(row)))
+    return found + [("unbound", inode) for inode in sorted(inodes)]
+
+
 # ---------------------------------------------------------------- presets
 
 

@@ -30,12 +30,13 @@ def _config(*sets):
                                    *sets])
 
 
-def _graph_run(tmp_path_factory, domain, composed, realtime=False, sets=(), duration=DURATION, extra=()):
+def _graph_run(tmp_path_factory, domain, composed, realtime=False, sets=(), duration=DURATION, extra=(),
+               progress=None):
     out = tmp_path_factory.mktemp("composed" if composed else "multi")
     config = _config(*sets)
     (out / "params.yaml").write_text(config.to_ros_yaml())
     plan = graph_plan(CONTROLLER, duration, out / "params.yaml", out / "run.mcap", realtime=realtime, extra=extra)
-    launched = launch(plan, str(out), domain, composed=composed, timeout=120)
+    launched = launch(plan, str(out), domain, composed=composed, timeout=120, progress=progress)
     mode = "realtime" if realtime else "lockstep"
     report = build_report(out / "run.mcap", config, CONTROLLER, mode, launched["nodes"], duration)
     return {"out": out, "config": config, "launched": launched, "report": report}
@@ -51,13 +52,18 @@ def composed(tmp_path_factory, ros_domain):
     return _graph_run(tmp_path_factory, ros_domain(), True)
 
 
-@pytest.fixture(scope="module")
-def batch():
+def _batch(duration=DURATION):
+    """The batch simulator's run of the graph runs' scenario: (active run, its evaluation)."""
     config = _config()
-    road = scenario_road(config, DURATION)[None]
+    road = scenario_road(config, duration)[None]
     active = run(config, CONTROLLER, road)
     passive = run(config, "passive", road, start=active.start)
     return active, evaluate(config, active, passive)
+
+
+@pytest.fixture(scope="module")
+def batch():
+    return _batch()
 
 
 def test_every_process_is_gone(multi, composed):

@@ -207,10 +207,30 @@ def environment_domain_id():
         raise ValueError(f"environment variable ROS_DOMAIN_ID={text[:40]}: {exc}") from None
 
 
+#: the Fast DDS profile of the graph's nodes with localhost discovery: every socket on 127.0.0.1
+#: (see the file for why it comes with ROS_AUTOMATIC_DISCOVERY_RANGE=SYSTEM_DEFAULT)
+LOOPBACK_PROFILE = os.path.join(os.path.dirname(os.path.abspath(__file__)), "fastdds_loopback.xml")
+
+
+def _own_profile(env):
+    """Whether the user gave Fast DDS a profile: FASTRTPS_DEFAULT_PROFILES_FILE, or the file
+    DEFAULT_FASTRTPS_PROFILES.xml in the working directory, which Fast DDS loads unless
+    SKIP_DEFAULT_XML_FILE=1."""
+    return bool(env.get("FASTRTPS_DEFAULT_PROFILES_FILE")) or (
+        env.get("SKIP_DEFAULT_XML_FILE") != "1" and os.path.exists("DEFAULT_FASTRTPS_PROFILES.xml"))
+
+
 def graph_env(domain_id):
+    """The environment of the graph's nodes: domain `domain_id`, localhost discovery unless
+    ROS_AUTOMATIC_DISCOVERY_RANGE says otherwise. With localhost discovery, no static peers and no
+    profile of the user's, the nodes run with LOOPBACK_PROFILE, which gives the same discovery with
+    every socket bound to 127.0.0.1 (rmw_fastrtps's LOCALHOST mode binds 0.0.0.0 and each interface)."""
     env = dict(os.environ)
     env["ROS_DOMAIN_ID"] = str(domain_id)
     env.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    if env["ROS_AUTOMATIC_DISCOVERY_RANGE"] == "LOCALHOST" and not env.get("ROS_STATIC_PEERS") \
+            and not _own_profile(env):
+        env.update(ROS_AUTOMATIC_DISCOVERY_RANGE="SYSTEM_DEFAULT", FASTRTPS_DEFAULT_PROFILES_FILE=LOOPBACK_PROFILE)
     env["PYTHONUNBUFFERED"] = "1"
     return env
 
