@@ -449,7 +449,7 @@ def launch(plan, out_dir, domain_id, composed=False, timeout=None, echo=None, ex
         for s in old:
             signal.signal(s, signal.SIG_IGN)
         try:
-            stop_all(procs)
+            stop_all(procs, echo=echo)
         finally:
             for s, h in old.items():
                 signal.signal(s, h)
@@ -459,12 +459,16 @@ def launch(plan, out_dir, domain_id, composed=False, timeout=None, echo=None, ex
                 probe.close()
 
 
-def stop_all(procs, grace=5.0):
-    """SIGINT every live child, then SIGTERM, then SIGKILL; waits for each (no zombies)."""
+def stop_all(procs, grace=5.0, echo=None):
+    """SIGINT every live child, then SIGTERM, then SIGKILL; waits for each (no zombies). A node
+    that needed SIGKILL is named through `echo`: a stop that hangs would hide behind it."""
     for sig, wait in ((signal.SIGINT, grace), (signal.SIGTERM, 2.0), (signal.SIGKILL, 2.0)):
         live = [p for p, _ in procs.values() if p.poll() is None]
         if not live:
             break
+        if sig == signal.SIGKILL and echo:
+            echo(f"warning: {', '.join(n for n, (p, _) in procs.items() if p in live)} stopped neither on SIGINT "
+                 f"({grace:g} s) nor on SIGTERM (2 s): killed")
         for p in live:
             try:
                 p.send_signal(sig)
@@ -526,4 +530,5 @@ def composed_main(plan_path):
 
 
 if __name__ == "__main__":
-    sys.exit(composed_main(sys.argv[1]))
+    from .node_base import end_process
+    end_process(composed_main(sys.argv[1]))

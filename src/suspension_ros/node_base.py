@@ -15,6 +15,7 @@ read-only (the plant packs the configuration once, the road is seeded once).
 """
 
 import math
+import os
 import signal
 import sys
 import warnings
@@ -391,8 +392,25 @@ def spin(nodes, until):
         executor.shutdown(timeout_sec=0.5)
 
 
+def end_process(code):
+    """End this node process with `code`, its node destroyed and the context shut down: flush
+    stdout and stderr, then `os._exit`, past the interpreter's finalization. That finalization is
+    a last garbage collection of the ~160 000 objects numpy, scipy and rclpy leave, about 0.5 s of
+    CPU per node; a graph stops all its nodes at once, and on a loaded 2-core machine 13 of them
+    needed 15 s for it, past the launcher's SIGINT grace, with rclpy's signal handler still in
+    place to swallow the SIGTERM that follows. Nothing is left for it to do: the node's files
+    (the bag) are closed and its DDS participant went with the node."""
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except (OSError, ValueError):
+            pass
+    os._exit(code)
+
+
 def main_for(cls, args=None):
-    """`main(args=None)` of a node: init, build the node, spin, close, exit code."""
+    """`main(args=None)` of a node: init, build the node, spin, close, end the process with the
+    node's exit code (`end_process`: it does not return)."""
     argv = list(sys.argv if args is None else args)
     ignore_keyboard_interrupt()
     rclpy.init(args=argv)
@@ -415,4 +433,4 @@ def main_for(cls, args=None):
             finally:
                 node.destroy_node()
         rclpy.try_shutdown()
-    return code
+    end_process(code)

@@ -126,7 +126,7 @@ def _supervise(specs, domain, logs, name, controller, client):
                 and "/plant" in client.nodes(settle=0.5):
             pass
     finally:
-        stop_all(procs)
+        stop_all(procs, echo=lambda line: print(f"suspension-sil standby: {line}", file=sys.stderr))
         for s, h in old.items():
             signal.signal(s, h)
     if "signal" in stopped:
