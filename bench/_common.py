@@ -55,8 +55,9 @@ def relative_rms_error(trace, reference):
 
 def graph_run(composed, duration, sets=(), domain=None, realtime=False, watch=None):
     """One run of the default graph (sliding, paper preset) with `sets`: (report, start-up [s]:
-    the call of `launch` to the recorder receiving /clock of tick 0, warm numba cache). watch: a
-    callable started on a thread with the launcher's pid before the nodes start (CPU sampling)."""
+    the call of `launch` to the recorder receiving /clock of tick 0, warm numba cache, and that
+    wall time [ns since the epoch]). watch: a callable started on a thread with the launcher's pid
+    before the nodes start (CPU sampling)."""
     import os
     import tempfile
     import threading
@@ -84,4 +85,4 @@ def graph_run(composed, duration, sets=(), domain=None, realtime=False, watch=No
     bad = {k: v for k, v in report["topics"].items() if v["expected"] != v["recorded"]}
     if bad:
         print(f"warning: counts differ: {bad}", file=sys.stderr)
-    return report, (first_clock - start_ns) * 1e-9
+    return report, (first_clock - start_ns) * 1e-9, first_clock

@@ -27,10 +27,10 @@ CLK_TCK = os.sysconf("SC_CLK_TCK")
 
 class CpuSampler:
     """CPU seconds of every descendant process of a pid, by node name, sampled every 0.1 s
-    until `stop` (the last sample before a process ends is its figure: nodes idle at the end)."""
+    until `stop`, so that the start-up can be left out."""
 
     def __init__(self):
-        self.cpu = {}  # pid -> (node name, CPU seconds)
+        self.samples = {}  # pid -> (node name, [(wall time [ns], CPU seconds)])
         self.stop = threading.Event()
 
     def __call__(self, parent):
@@ -38,13 +38,16 @@ class CpuSampler:
             for pid in _descendants(parent):
                 seen = _cpu_and_name(pid)
                 if seen is not None:
-                    self.cpu[pid] = seen
+                    self.samples.setdefault(pid, (seen[0], []))[1].append((time.time_ns(), seen[1]))
             time.sleep(0.1)
 
-    def by_node(self):
+    def by_node(self, since_ns):
+        """CPU seconds of each node from wall time `since_ns` to its last sample (a node idles at
+        the end of the run)."""
         totals = {}
-        for name, seconds in self.cpu.values():
-            totals[name] = totals.get(name, 0.0) + seconds
+        for name, series in self.samples.values():
+            before = [cpu for t, cpu in series if t <= since_ns]
+            totals[name] = totals.get(name, 0.0) + series[-1][1] - (before[-1] if before else 0.0)
         return totals
 
 
@@ -128,12 +131,12 @@ def numerics_per_tick(duration, sets):
 
 def breakdown(duration, sets):
     sampler = CpuSampler()
-    report, _ = graph_run(False, duration, sets, watch=sampler)
+    report, _, first_clock_ns = graph_run(False, duration, sets, watch=sampler)
     sampler.stop.set()
     config = preset("paper", sets)[0]
     dt = 1.0 / config.shared["control_rate_hz"]
     n = int(round(duration / dt))
-    nodes = sampler.by_node()
+    nodes = sampler.by_node(first_clock_ns)  # tick 0 on: the start-up left out
     total = sum(nodes.values()) / n
     table = T.topics(report["nodes"])
     deliveries = sum(len(t.subscribers) for t in table if t.per_tick)
@@ -145,7 +148,7 @@ def breakdown(duration, sets):
     recorder = nodes.get("/metrics", 0.0) / n
     build, ser, de = messages * mean[0], messages * mean[1], decoded * mean[2]
     rest = total - recorder - numerics - build - ser - de
-    print(f"CPU per tick, multi-process, {1 / dt:.0f} Hz ({messages} per-tick messages, {deliveries} deliveries): "
+    print(f"CPU per tick from tick 0, multi-process, {1 / dt:.0f} Hz ({messages} per-tick messages, {deliveries} deliveries): "
           f"{1e6 * total:.0f} us")
     for name, seconds in sorted(nodes.items(), key=lambda kv: -kv[1]):
         print(f"  {name:28s} {1e6 * seconds / n:7.0f} us")
@@ -164,8 +167,8 @@ def main(argv=None):
     p.add_argument("--set", action="append", default=[], dest="sets", help="configuration override, e.g. control_rate_hz=500")
     args = p.parse_args(argv)
     breakdown(min(args.duration, 5.0), args.sets)
-    x_report, x_start = graph_run(False, args.duration, args.sets)
-    y_report, y_start = graph_run(True, args.duration, args.sets)
+    x_report, x_start, _ = graph_run(False, args.duration, args.sets)
+    y_report, y_start, _ = graph_run(True, args.duration, args.sets)
     print(f"start-up (launch to tick 0): multi-process {x_start:.1f} s, composed {y_start:.1f} s")
     print(f"multi-process: {x_report['real_time_factor']:.2f} composed: {y_report['real_time_factor']:.2f}")
 

@@ -15,7 +15,7 @@ from _common import graph_run
 
 def hold(composed, rate_hz, duration):
     """(% of ticks late by more than a period, p99 jitter [ms], real-time factor) of one run."""
-    report, _ = graph_run(composed, duration, [f"control_rate_hz={rate_hz}"], realtime=True)
+    report, _, _ = graph_run(composed, duration, [f"control_rate_hz={rate_hz}"], realtime=True)
     timing, ticks = report["timing"], int(round(duration * rate_hz))
     return 100.0 * timing["deadline_misses"] / ticks, 1e3 * timing["jitter_p99_s"], report["real_time_factor"]
 
