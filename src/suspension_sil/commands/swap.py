@@ -125,19 +125,28 @@ def swap(client, target, retire, timeout):
     plant's reason, TimeoutError when something does not answer."""
     from lifecycle_msgs.msg import Transition
 
+    from suspension_plant.corners import CORNERS
     from suspension_ros import topics as T
+    from suspension_ros.topics import set_of
     end = time.monotonic() + timeout
     left = lambda: max(0.1, end - time.monotonic())  # noqa: E731
     launched = list(client.parameter("/plant", "graph", left()))
     root = client.parameter("/plant", "controller", left())
-    while True:  # with the sets that joined while the graph runs: one may be starting now
-        graph = launched + sorted(client.nodes())
-        sets = {(prefix.strip("/") or root): prefix for prefix, _ in T.controller_sets(graph)}
-        if target in sets:
-            break
-        if time.monotonic() > end:
-            raise RuntimeError(f"no controller set {target!r} in the graph; sets: {', '.join(sets)}")
-    for node in set_nodes(graph, sets[target]):  # lifecycle: load and start the set if it is not running
+
+    def find(name):
+        """(graph, the prefix of set `name`) once the graph shows the set's four strut controllers
+        (with the sets that joined while the graph runs: one may be starting now)."""
+        while True:
+            graph = launched + sorted(client.nodes())
+            sets = {(prefix.strip("/") or root): prefix for prefix, _ in T.controller_sets(graph)}
+            struts = {n for n in graph if (where := set_of(n)) and where[1] and where[0] == sets.get(name)}
+            if name in sets and len(struts) == len(CORNERS):
+                return graph, sets[name]
+            if time.monotonic() > end:
+                raise RuntimeError(f"no controller set {name!r} in the graph; sets: {', '.join(sets)}")
+
+    graph, prefix = find(target)
+    for node in set_nodes(graph, prefix):  # lifecycle: load and start the set if it is not running
         state = client.lifecycle(node, left())
         if state == "unconfigured":
             client.transition(node, Transition.TRANSITION_CONFIGURE, left())
@@ -160,8 +169,9 @@ def swap(client, target, retire, timeout):
             raise TimeoutError("the plant accepted the swap but published no swap event (has the run ended?)")
         client.executor.spin_once(timeout_sec=0.02)
     event = mine[0]
-    if retire:
-        for node in reversed(set_nodes(graph, sets[event["from"]])):  # struts first: none waits for a silent body
+    if retire:  # the graph as it is now: the set left may have joined after the swap began
+        graph, prefix = find(event["from"])
+        for node in reversed(set_nodes(graph, prefix)):  # struts first: none waits for a silent body
             client.transition(node, Transition.TRANSITION_DEACTIVATE, left())
     return event
 
