@@ -19,7 +19,7 @@ import argparse
 import numpy as np
 from _common import preset
 
-from road_generator.iso8608 import CLASS_A_LEVEL, ISO_CLASSES, REFERENCE_FREQUENCY
+from road_generator.iso8608 import ISO_CLASSES, REFERENCE_FREQUENCY, class_level
 from road_generator.paper import held_noise_variance, lag_pole
 
 POWERS = (1e-4, 1e-3, 1e-2, 1e-1, 1.0)  # [W] the sweep's decades
@@ -34,8 +34,7 @@ def paper_psd(f, power, sample_time, gain, cutoff_hz):
 
 def iso_class(level):
     """ISO 8608 class letter of a level Gd(n0) [m^3]."""
-    index = int(np.clip(np.round(np.log(level / CLASS_A_LEVEL) / np.log(4.0)), 0, len(ISO_CLASSES) - 1))
-    return ISO_CLASSES[index]
+    return min(ISO_CLASSES, key=lambda c: abs(np.log(level / class_level(c))))  # nearest geometric mean
 
 
 def main():
@@ -64,7 +63,7 @@ def main():
         print(f"| {power:g} | {1e3 * rms:.3g} | {1e3 * np.sqrt(band_var):.3g} | {iso_class(band_level)} "
               f"| {iso_class(at[0])} / {iso_class(at[1])} |")
     for cls in ISO_CLASSES[:5]:
-        level = CLASS_A_LEVEL * 4.0 ** ISO_CLASSES.index(cls)
+        level = class_level(cls)
         print(f"class {cls}: band RMS {1e3 * np.sqrt(level * n0**2 * speed * (1.0 / f1 - 1.0 / f2)):.3g} mm "
               f"(class mean; bounds x/÷ {np.sqrt(2):.3g})")
 

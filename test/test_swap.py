@@ -106,44 +106,62 @@ def test_swap_is_bumpless(swapped):
 JOIN_DURATION = 4.0
 
 
-def _cli(*args, timeout=120):
-    return subprocess.run([sys.executable, "-m", "suspension_sil", *args], capture_output=True, text=True,
-                          timeout=timeout)
+def _cli(*args):
+    return subprocess.Popen([sys.executable, "-m", "suspension_sil", *args], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
+
+
+def _node_pid(module):
+    return next(pid for pid, argv in descendants(os.getpid()).items() if f"suspension_ros.nodes.{module}" in argv)
+
+
+def _held(pid, ready, limit=12.0):
+    """Stop node `pid` until `ready()` (or `limit` s): lockstep waits for a stopped node, so the run
+    holds still while a command starts (seconds on a busy machine) whatever the machine's speed;
+    for less than Fast DDS's default participant lease (20 s), after which the stopped node would be
+    rediscovered as a new publisher."""
+    os.kill(pid, signal.SIGSTOP)
+    try:
+        end = time.monotonic() + limit
+        while not ready() and time.monotonic() < end:
+            time.sleep(0.05)
+    finally:
+        os.kill(pid, signal.SIGCONT)
 
 
 @pytest.fixture(scope="module")
 def joined(tmp_path_factory, ros_domain):
-    """A 3 s lockstep run of the sliding set alone; while it runs `standby start adaptive` starts
+    """A 4 s lockstep run of the sliding set alone; while it runs `standby start adaptive` starts
     an adaptive set, `swap --to adaptive` selects it once it keeps up, `swap --to sliding --retire`
-    swaps back and deactivates the adaptive set's nodes."""
+    swaps back and deactivates the adaptive set's nodes. The run holds still while each command
+    starts, so that every step happens early in the run on a busy machine too."""
     out = tmp_path_factory.mktemp("joined")
     config = _config()
     (out / "params.yaml").write_text(config.to_ros_yaml())
     plan = graph_plan("sliding", JOIN_DURATION, out / "params.yaml", out / "run.mcap")
     domain = ros_domain()
     with Probe(domain) as probe:
+        def swap_listeners():
+            return {bytes(e.endpoint_gid) for e in probe.node.get_subscriptions_info_by_topic(T.CONTROLLER_SWAP)
+                    if e.node_name == "swap_client"}
+
+        def swapped(*args):
+            """Run `swap`, the run held until the command listens for the plant's swap events."""
+            before = swap_listeners()
+            command = _cli("swap", *args, "--domain-id", str(domain), "--timeout", "60", "--json")
+            _held(_node_pid("road_generator"), lambda: swap_listeners() - before)
+            out, err = command.communicate(timeout=120)
+            return subprocess.CompletedProcess(command.args, command.returncode, out, err)
+
         def join_and_swap():
             probe.wait_sim(0.6)   # past the metrics' warm-up: the first stretch has its own numbers
-            # lockstep waits for a stopped strut controller: the run holds still while the set
-            # starts (seconds), so that it joins early whatever the machine's speed; for less than
-            # Fast DDS's default participant lease (20 s), after which the stopped node would be
-            # rediscovered as a new publisher
-            fr = next(pid for pid, argv in descendants(os.getpid()).items()
-                      if "suspension_ros.nodes.strut_controller" in argv and "__ns:=/fr" in argv)
-            os.kill(fr, signal.SIGSTOP)
+            standby = _cli("standby", "start", "adaptive", "--domain-id", str(domain))
             try:
-                standby = subprocess.Popen([sys.executable, "-m", "suspension_sil", "standby", "start", "adaptive",
-                                            "--domain-id", str(domain)], stderr=subprocess.PIPE, text=True)
                 topic = T.set_topic("adaptive", "rr", T.VALVE_COMMAND)
-                end = time.monotonic() + 12.0
-                while probe.node.count_subscribers(topic) < 2 and time.monotonic() < end:
-                    time.sleep(0.05)
-            finally:
-                os.kill(fr, signal.SIGCONT)
-            try:
-                there = _cli("swap", "--to", "adaptive", "--domain-id", str(domain), "--timeout", "60", "--json")
-                back = _cli("swap", "--to", "sliding", "--retire", "--domain-id", str(domain), "--timeout", "60",
-                            "--json")
+                _held(_node_pid("road_generator"), lambda: probe.node.count_subscribers(topic) >= 2)
+                probe.wait_sim(0.7)   # the set runs in standby before it is swapped to
+                there = swapped("--to", "adaptive")
+                back = swapped("--to", "sliding", "--retire")
                 _, err = standby.communicate(timeout=120)
             finally:
                 if standby.poll() is None:

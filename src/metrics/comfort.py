@@ -283,7 +283,9 @@ def compute_metrics(active, passive, stroke_max, static_tyre_load, warmup=DEFAUL
     if not compared:
         return {"Jc": None, "Ja": None, "Wk": None, "window_s": None, "reference_fault": reference_fault,
                 "metrics": metrics}
-    weighted = (_weighted_rms(both, warmup), metrics["passive_wk_rms_m_s2"])
+    # the active run's Wk RMS over the window is the one above when the window runs to the end
+    weighted = (metrics["wk_rms_m_s2"] if both is active else _weighted_rms(both, warmup),
+                metrics["passive_wk_rms_m_s2"])
     return {"Jc": jc(both, passive, warmup), "Ja": ja(both, passive, warmup),
             "Wk": None if None in weighted else weighted[0] / weighted[1], "window_s": [float(warmup), t_end],
             "reference_fault": reference_fault, "metrics": metrics}

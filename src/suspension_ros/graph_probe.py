@@ -10,7 +10,6 @@ The decisions are plain functions of what the probe saw, so they are tested with
 an external node has not yet subscribed or published).
 """
 
-import os
 
 from . import topics as T
 
@@ -72,7 +71,8 @@ class GraphProbe:
     sim time reached). Spin it with `spin_once`; `close()` when done."""
 
     def __init__(self, domain_id):
-        os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+        from .launch import own_participant_discovery
+        own_participant_discovery()
         import rclpy
         from diagnostic_msgs.msg import DiagnosticArray
         from rclpy.context import Context

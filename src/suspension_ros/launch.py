@@ -219,17 +219,34 @@ def _own_profile(env):
         env.get("SKIP_DEFAULT_XML_FILE") != "1" and os.path.exists("DEFAULT_FASTRTPS_PROFILES.xml"))
 
 
-def graph_env(domain_id):
-    """The environment of the graph's nodes: domain `domain_id`, localhost discovery unless
+def localhost_discovery(env):
+    """Localhost discovery in environment `env` (a dict, or os.environ) unless
     ROS_AUTOMATIC_DISCOVERY_RANGE says otherwise. With localhost discovery, no static peers and no
-    profile of the user's, the nodes run with LOOPBACK_PROFILE, which gives the same discovery with
-    every socket bound to 127.0.0.1 (rmw_fastrtps's LOCALHOST mode binds 0.0.0.0 and each interface)."""
-    env = dict(os.environ)
-    env["ROS_DOMAIN_ID"] = str(domain_id)
+    profile of the user's, LOOPBACK_PROFILE, which gives the same discovery with every socket bound
+    to 127.0.0.1 (rmw_fastrtps's LOCALHOST mode binds 0.0.0.0 and each interface)."""
     env.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     if env["ROS_AUTOMATIC_DISCOVERY_RANGE"] == "LOCALHOST" and not env.get("ROS_STATIC_PEERS") \
             and not _own_profile(env):
         env.update(ROS_AUTOMATIC_DISCOVERY_RANGE="SYSTEM_DEFAULT", FASTRTPS_DEFAULT_PROFILES_FILE=LOOPBACK_PROFILE)
+
+
+def own_participant_discovery():
+    """`localhost_discovery` for the participants this process makes (the launcher's probe, swap,
+    standby, replay), if it has made none yet. Fast DDS reads its profile once per process: a
+    process that has imported rclpy may hold a participant made without LOOPBACK_PROFILE, and the
+    SYSTEM_DEFAULT range without the profile would discover on every interface; it keeps rmw's
+    LOCALHOST mode."""
+    if "rclpy" in sys.modules:
+        os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    else:
+        localhost_discovery(os.environ)
+
+
+def graph_env(domain_id):
+    """The environment of the graph's nodes: domain `domain_id`, `localhost_discovery`."""
+    env = dict(os.environ)
+    env["ROS_DOMAIN_ID"] = str(domain_id)
+    localhost_discovery(env)
     env["PYTHONUNBUFFERED"] = "1"
     return env
 

@@ -439,10 +439,6 @@ class Messages:
         tick_stamp(msg.header.stamp, event["tick"], self.dt_ns)
         return msg
 
-    # --- readers
-    def tick(self, msg):
-        return stamp_tick(msg.header.stamp, self.dt_ns)
-
 
 def odom_values(odom):
     """(heave, roll, pitch, their rates) (6,) in core signs of an Odometry."""

@@ -71,6 +71,7 @@ class Metrics(GraphNode):
         table = T.topics(self.graph)
         self.view = LiveView(self.param("live"), [(t.name, t.type) for t in table]) if self.param("live") else None
         self.acks = Acknowledgements(acknowledged_topics(table), self.param("ack_every"))
+        self.read_accel = TickCdr(self.dt_ns).reader("accel")
         self.comfort = LiveComfort("/body/accel", PASSIVE_ACCEL, n, self.dt,
                                    self.config.nodes["metrics"]["warmup"])
         self.end = RunEnd([g for g in self.graph if g != "/metrics"])
@@ -121,26 +122,27 @@ class Metrics(GraphNode):
         write, acked, accel, diag = self.bag.write, topic in self.acks.last, topic in self.comfort.acc, \
             topic == T.DIAGNOSTICS
         offer = self.view.offer if self.view else None
-        now, clock, sim_log = time.time_ns, topic == T.CLOCK, self.sim_log
-        read_accel = TickCdr(self.dt_ns).reader("accel")
+        now, clock, sim_log, raw_stamp_ns, dt_ns = time.time_ns, topic == T.CLOCK, self.sim_log, T.raw_stamp_ns, \
+            self.dt_ns
+        read_accel = self.read_accel
 
         def callback(data):
             # rclpy's EventsExecutor cannot pass MessageInfo to raw callbacks: the send time is not
             # known, publish time = the time the recorder took the message
             if self.closed:
                 return
-            wall = now()
+            wall, stamp = now(), raw_stamp_ns(data)
             if clock:
-                self.clock_ns = max(0, T.raw_stamp_ns(data))
+                self.clock_ns = max(0, stamp)
             if sim_log:
-                t = (self.clock_ns or 0) if diag else max(0, T.raw_stamp_ns(data))
+                t = (self.clock_ns or 0) if diag else max(0, stamp)
             else:
                 t = wall
             write(topic, data, t, wall)
             if offer:
                 offer(topic, data, t)
             if acked:
-                k = (T.raw_stamp_ns(data) + self.dt_ns // 2) // self.dt_ns
+                k = (stamp + dt_ns // 2) // dt_ns
                 if self.acks.recorded(topic, k):
                     self.send_ack()
                 if accel:

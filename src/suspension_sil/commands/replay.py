@@ -4,7 +4,7 @@ import os
 import sys
 
 from suspension_config.scenario import number, option
-from suspension_ros.launch import domain_id, environment_domain_id
+from suspension_ros.launch import domain_id, environment_domain_id, own_participant_discovery
 
 from ..cli import BAD_INPUT, FAILED, INTERRUPTED, OK, add_live_option, print_result
 
@@ -74,7 +74,7 @@ def main(args):
         return BAD_INPUT
     if args.domain_id is not None:
         os.environ["ROS_DOMAIN_ID"] = str(args.domain_id)
-        os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+        own_participant_discovery()
     echo = None if args.json else (lambda m: print(m, file=sys.stderr, flush=True))
     try:
         report = play(playlist, {"rate": args.rate, "max_rate": args.max_rate, "loop": args.loop,

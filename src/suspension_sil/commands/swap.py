@@ -11,12 +11,11 @@ started).
 """
 
 import json
-import os
 import sys
 import time
 
 from suspension_config.scenario import number, option
-from suspension_ros.launch import domain_id, environment_domain_id
+from suspension_ros.launch import domain_id, environment_domain_id, own_participant_discovery
 
 from ..cli import BAD_INPUT, FAILED, OK
 
@@ -188,7 +187,7 @@ def graph_domain(domain_id, command):
     except ValueError as exc:
         print(f"suspension-sil {command}: {exc}", file=sys.stderr)
         return None
-    os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    own_participant_discovery()
     return domain
 
 
