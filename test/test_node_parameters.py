@@ -29,8 +29,10 @@ def strut(ros):
     from suspension_ros.nodes.strut_controller import StrutController
     made = []
 
-    def make(*params):
+    def make(*params, files=()):
         args = ["--ros-args", "-r", "__ns:=/fr", "-p", "autostart:=false"]
+        for f in files:
+            args += ["--params-file", str(f)]
         for p in params:
             args += ["-p", p]
         made.append(StrutController(args=args, cli_args=args))
@@ -99,3 +101,14 @@ def test_a_controller_registered_later_has_its_settings_declared(strut):
         assert "template" in _described(node, "controller")[4]
     finally:
         registry.unregister("template")
+
+
+def test_a_node_takes_the_settings_scoped_to_its_controller(strut, tmp_path):
+    overlay = tmp_path / "scoped.yaml"
+    overlay.write_text("strut_controller:\n  ros__parameters:\n    boundary_layer: 400.0\n"
+                       "    sliding:\n      switching_gain: 5.0e4\n    adaptive:\n      switching_gain: 7.0e4\n")
+    got = {c: strut(f"controller:={c}", files=[overlay]) for c in ("sliding", "adaptive", "skyhook")}
+    assert {c: n.param("switching_gain") for c, n in got.items()} == {"sliding": 5e4, "adaptive": 7e4, "skyhook": 0.0}
+    assert all(n.param("boundary_layer") == 400.0 for n in got.values())
+    assert not got["sliding"].has_parameter("sliding.switching_gain")   # one name per setting on a node
+    assert got["sliding"].swap.check({"switching_gain": 6e4}) is None   # changed at run time under its own name

@@ -155,14 +155,21 @@ CROSS_CHECKS = (
 
 def _controller_rows():
     """The body_controller and strut_controller sections: every setting of every registered
-    controller (declared once, by the law classes), and the optional ``model.<shared key>``
-    overrides that give a controller its own model of the vehicle."""
+    controller (declared once, by the law classes), the optional ``model.<shared key>``
+    overrides that give a controller its own model of the vehicle, and both again under
+    ``<controller>.``, optional, for that controller only (`ControllerSpec.own_section`)."""
     rows = [replace(p, description=f"{p.description} (controllers: {', '.join(names)})")
             for p, names in registry.settings_table()]
     shared = [p for p in _PLANT_AND_VEHICLE if p.section == SHARED]
     for section in CONTROLLER_SECTIONS:
-        rows += [replace(p, section=section, key=MODEL_PREFIX + p.key, optional=True,
-                         description="controller's own model: " + p.description) for p in shared]
+        models = [replace(p, section=section, key=MODEL_PREFIX + p.key, optional=True,
+                          description="controller's own model: " + p.description) for p in shared]
+        rows += models
+        for name in registry.names():
+            own = [replace(p, section=section) for p in registry.get(name).settings_table(section)]
+            if own:
+                rows += [replace(p, key=f"{name}.{p.key}", default=None, optional=True,
+                                 description=f"controller {name} only: {p.description}") for p in own + models]
     return tuple(rows)
 
 

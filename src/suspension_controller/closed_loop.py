@@ -39,11 +39,14 @@ class ControllerSet:
         period = 1.0 / config.shared["control_rate_hz"]
         laws = []
         for section, make in ((BODY_SECTION, spec.make_body_law), (STRUT_SECTION, spec.make_strut_law)):
-            given = config.nodes.get(section, {})
+            loaded = config.nodes.get(section, {})
+            given = spec.own_section(section, loaded)
             try:
                 laws.append(make(controller_model(config.shared, given), own_settings(given), period))
             except (ValueError, KeyError) as exc:
-                keys = [f"{section}.{s.key}" for s in spec.settings_table(section)
+                # the key as the configuration holds it: scoped to this controller, or not
+                keys = [f"{section}.{name}.{s.key}" if f"{name}.{s.key}" in loaded else f"{section}.{s.key}"
+                        for s in spec.settings_table(section)
                         if re.search(rf"(?<![\w.]){re.escape(s.key)}(?![\w])", str(exc))]
                 raise SettingRefused(f"{', '.join(keys) or section}: refused by controller {name!r}: {exc}") from None
         return cls(name, *laws)
@@ -76,8 +79,8 @@ def closed_loop_equilibrium(config, controller, road=None):
     load split."""
     p = P.pack(config.shared)
     spec = registry.get(controller)
-    body_section = config.nodes.get(BODY_SECTION, {})
-    strut_section = config.nodes.get(STRUT_SECTION, {})
+    body_section = spec.own_section(BODY_SECTION, config.nodes.get(BODY_SECTION, {}))
+    strut_section = spec.own_section(STRUT_SECTION, config.nodes.get(STRUT_SECTION, {}))
     model = controller_model(config.shared, strut_section)
     body_model = controller_model(config.shared, body_section)
 
@@ -144,7 +147,7 @@ def rest_requests(config, controller):
     rest in its closed-loop equilibrium on a flat road (what a strut tracks without its body law)."""
     spec = registry.get(controller)
     _, forces, pose = closed_loop_equilibrium(config, controller)
-    body = config.nodes.get(BODY_SECTION, {})
+    body = spec.own_section(BODY_SECTION, config.nodes.get(BODY_SECTION, {}))
     law = spec.make_body_law(controller_model(config.shared, body), own_settings(body),
                              1.0 / config.shared["control_rate_hz"])
     strokes = _strokes(P.pack(config.shared), pose, forces, np.zeros(4))

@@ -7,7 +7,9 @@ None) and a lower-level strut law class. Every law class follows one contract:
   `settings.setting` (key, default, unit, description, range). A body law reads the
   ``body_controller`` section, a strut law the ``strut_controller`` section (flat dicts, dotted
   keys). A key shared by several controllers must mean the same thing (registration refuses two
-  different `Param`s under one key).
+  different `Param`s under one key). A section's ``<controller>.<key>`` entries hold for that
+  controller only (`ControllerSpec.own_section`), so that two controllers can be compared with
+  different settings of one key.
 * ``Law(model, settings, period, corners)``: `model` is the controller's OWN flat model of the
   vehicle (`settings.controller_model`: the shared configuration with the section's
   ``model.<key>`` overrides) and the only place it may take vehicle parameters from;
@@ -47,7 +49,7 @@ import numpy as np
 from .adaptive import AdaptiveStrutLaw
 from .body_law import SynergeticBodyLaw
 from .passive import PassiveStrutLaw
-from .settings import BODY_SECTION, STRUT_SECTION, resolve
+from .settings import BODY_SECTION, MODEL_PREFIX, STRUT_SECTION, resolve
 from .signals import ALL_CORNERS
 from .skyhook import SkyhookBodyLaw, SkyhookStrutLaw
 from .sliding import SlidingStrutLaw
@@ -69,6 +71,23 @@ class ControllerSpec:
         if section == STRUT_SECTION:
             return tuple(self.strut_law.SETTINGS)
         raise ValueError(f"unknown section {section!r}; expected {BODY_SECTION!r} or {STRUT_SECTION!r}")
+
+    def own_section(self, section, given):
+        """Flat controller section `section` ("body_controller" or "strut_controller") with values
+        `given`, as this controller reads it: each ``<name>.<key>`` entry of its own (a setting or
+        a ``model.*`` override) in place of ``<key>``, the entries scoped to other controllers left
+        out (a new dict). A key that is itself a setting (``adaptive.force_scale``) is not scoped."""
+        plain = _all_keys(section) | {s.key for s in self.settings_table(section)}
+        names = set(_REGISTRY) | {self.name}
+
+        def scope(key):  # the controller an entry is scoped to, or None
+            head = key.partition(".")[0]
+            return head if head in names and key not in plain else None
+
+        given = given or {}
+        own = {k: v for k, v in given.items() if scope(k) is None}
+        own.update({k[len(self.name) + 1:]: v for k, v in given.items() if scope(k) == self.name})
+        return own
 
     def resolve(self, section, given):
         """Settings of a section for this controller: given values or defaults, checked; a key that
@@ -122,6 +141,9 @@ def register(spec, replace=False):
         raise TypeError("register() takes a ControllerSpec")
     if spec.name in _REGISTRY and not replace:
         raise ValueError(f"controller {spec.name!r} is already registered")
+    # the name scopes settings (`own_section`): `strut_controller.<name>.<key>` must read one way
+    if not spec.name.isidentifier() or spec.name == MODEL_PREFIX.rstrip("."):
+        raise ValueError(f"controller name {spec.name!r}: expected a Python identifier other than 'model'")
     for section in (BODY_SECTION, STRUT_SECTION):
         mine = {s.key: s for s in spec.settings_table(section)}
         for other in _REGISTRY.values():
@@ -131,6 +153,13 @@ def register(spec, replace=False):
                 if s.key in mine and mine[s.key] != s:
                     raise ValueError(f"{section}.{s.key} of {spec.name!r} differs from the one of {other.name!r}: "
                                      "give a new meaning a new key")
+        # `<name>.<key>` is the entry of setting <key> for controller <name> only: no setting may be that
+        own = {n: {s.key for s in c.settings_table(section)} for n, c in {**_REGISTRY, spec.name: spec}.items()}
+        for key in set().union(*own.values()):
+            head, _, rest = key.partition(".")
+            if rest in own.get(head, ()):
+                raise ValueError(f"{section}.{key}: reads as setting {rest!r} of controller {head!r} only: "
+                                 "give the setting another key")
     _REGISTRY[spec.name] = spec
     return spec
 

@@ -4,8 +4,9 @@ pairing per tick, and the lifecycle.
 
 A law's settings are parameters of the configuration schema (`suspension_config.schema`, which
 holds every registered controller's settings with their law's defaults), so `node_base` declares
-them with the rest of the node's section; ``model.*`` overrides of the section are passed
-through to the controller's own model.
+them with the rest of the node's section, the entries scoped to the node's controller
+(``<controller>.<key>``) in place of the shared ones; ``model.*`` overrides of the section are
+passed through to the controller's own model.
 """
 
 
@@ -42,7 +43,7 @@ def build_law(node, section, make, changes=None):
     and the settings as the node's parameters hold them (with `changes` {key: value} applied).
     Raises ValueError from the law for settings it refuses."""
     spec = registry.get(node.param("controller"))
-    given = dict(node.config.nodes.get(section, {}))
+    given = spec.own_section(section, node.config.nodes.get(section, {}))
     model = controller_model(node.config.shared, given)
     settings = own_settings(given)
     for s in spec.settings_table(section):
@@ -94,6 +95,13 @@ class ControllerPlumbing:
     Also: runtime setting changes through `self.swap`, per-tick input pairing through
     `self.inputs`, the received-topic faults of `faults`, and holding every tick back until the
     subscribers of its outputs (`graph_publisher`) are there (then `process()`)."""
+
+    def section_values(self, section, values):
+        # the node runs one controller: its `<controller>.<key>` entries are its parameters `<key>`
+        if section != self.SECTION:
+            return values
+        name, _ = chosen_controller(self, section)
+        return registry.get(name).own_section(section, values)
 
     def start_inputs(self, topics, needed=True):
         """`topics`: the names of the node's two inputs (slot 0, slot 1), for fault injection."""

@@ -139,8 +139,8 @@ class GraphBehaviour:
         except ConfigError as exc:
             raise SystemExit(f"{self.get_fully_qualified_name()}: configuration error: {exc}") from None
         sections = [schema.SHARED] + ([self.SECTION] if self.SECTION in schema.node_sections() else [])
-        for section in sections:
-            values = config.section(section)
+        declared = {section: self.section_values(section, config.section(section)) for section in sections}
+        for section, values in declared.items():
             for key, p in schema.params(section).items():
                 if key in values:  # not an optional key the files do not set (model.* overrides)
                     self._declare(p, values[key])
@@ -155,7 +155,7 @@ class GraphBehaviour:
                     p.normalise(value)
                 except ValueError as exc:
                     raise SystemExit(f"{self.get_fully_qualified_name()}: parameter {name}: {exc}") from None
-            elif value != config.section(p.section)[name]:
+            elif value != declared[p.section][name]:
                 sets.append(f"{schema.qualified(p.section, name)}={_yaml(value)}")
         if sets:
             try:
@@ -165,6 +165,11 @@ class GraphBehaviour:
             except ConfigError as exc:
                 raise SystemExit(f"{self.get_fully_qualified_name()}: configuration error: {exc}") from None
         return config
+
+    def section_values(self, section, values):
+        """The values {key: value} of a configuration section this node declares as parameters;
+        default: the section as loaded."""
+        return values
 
     def extra_parameters(self, config):
         """The node's own node-local parameters (`Param`s); default: the class's LOCAL."""

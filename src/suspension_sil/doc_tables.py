@@ -42,17 +42,28 @@ def _parameters():
 
 def parameters_table():
     """| key | type | unit | accepted | description |, one row per ``--set`` name; the optional
-    ``model.<key>`` overrides of a controller section collapse into one row per section."""
+    ``model.<key>`` overrides and ``<controller>.<key>`` entries of a controller section collapse
+    into one row each per section."""
     from suspension_config import schema
+    from suspension_controller import registry
     from suspension_controller.settings import MODEL_PREFIX
     rows = ["| key | type | unit | accepted | description |", "|---|---|---|---|---|"]
-    overridden = []
+    collapsed = set()
+
+    def once(section, kind, row):
+        if (section, kind) not in collapsed:
+            collapsed.add((section, kind))
+            rows.append(row)
+
     for p in _parameters():
         if p.section != schema.SHARED and p.key.startswith(MODEL_PREFIX):
-            if p.section not in overridden:
-                overridden.append(p.section)
-                rows.append(f"| `{p.section}.{MODEL_PREFIX}<shared key>` | as the shared key | | as the shared key "
-                            f"| optional: this controller's own model of one shared key (default: the plant's) |")
+            once(p.section, "model", f"| `{p.section}.{MODEL_PREFIX}<shared key>` | as the shared key | | as the shared "
+                 "key | optional: this controller's own model of one shared key (default: the plant's) |")
+            continue
+        if p.section != schema.SHARED and p.optional and p.key.partition(".")[0] in registry.names():
+            once(p.section, "scoped", f"| `{p.section}.<controller>.<key>` | as `{p.section}.<key>` | | as "
+                 f"`{p.section}.<key>` | optional: a setting (or `model.*` override) of this section for one controller "
+                 f"only, e.g. `{p.section}.{p.key}` (default: `{p.section}.<key>`) |")
             continue
         cells = (f"`{schema.qualified(p.section, p.key)}`", p.type, p.unit, p.range_text(), p.description)
         rows.append("| " + " | ".join(c.replace("|", "\\|") for c in cells) + " |")

@@ -22,7 +22,8 @@ def main(args):
     from suspension_plant import parameters
     from suspension_plant.stability import stability_report
     config = load_config(args.preset, args.params_file, args.sets)
-    gain = config.nodes["strut_controller"]["barrier_gain"]
+    from suspension_controller import registry
+    gain = registry.get("sliding").own_section("strut_controller", config.nodes["strut_controller"])["barrier_gain"]  # the paper's law
     try:
         report = stability_report(parameters.pack(config.shared), gain, corner=args.corner - 1)
     except (ValueError, np.linalg.LinAlgError) as exc:  # a valid configuration far from a car: a wheel off the road
