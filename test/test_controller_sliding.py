@@ -8,7 +8,7 @@ import pytest
 from scipy.integrate import solve_ivp
 from test_controller_support import PERIOD, ideal_actuator, static_plant
 
-from support import preset
+from support import preset, preset_config
 from suspension_controller.actuator_model import IdealStrutModel, dz_from_stroke
 from suspension_controller.signals import StrutMeasurement
 from suspension_controller.sliding import SlidingStrutLaw
@@ -205,5 +205,44 @@ def test_setting_checks():
         SlidingStrutLaw(shared, {"barrier_gain": -1.0}, PERIOD)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
-        SlidingStrutLaw(shared, {"switching_gain": 1e6, "boundary_layer": 10.0}, PERIOD)
-    assert any("boundary layer" in str(w.message) for w in caught)
+        SlidingStrutLaw(shared, {"switching_gain": 1e5, "boundary_layer": 100.0}, PERIOD)  # 1e-3 (100 + 1000)
+    assert any("boundary layer" in str(w.message) and "1.10 > 1" in str(w.message) for w in caught)
+
+
+@pytest.mark.parametrize("time_constant, gain, layer, per_tick", [
+    (0.01, 2e5, 100.0, 2.1),      # the recipe validation.md once documented: 1e-3 (100 + 2000)
+    (0.01, 1e6, 10.0, 100.1),
+    (1e-3, 1e5, 99.0, 2.0101),    # T_L = h: no layer makes it monotone, none is suggested
+])
+def test_a_switching_term_the_sampled_loop_cannot_follow_is_refused(time_constant, gain, layer, per_tick):
+    """h (1/T_L + K/Phi) > 2: psi_k+1 = (1 - h (1/T_L + K/Phi)) psi_k grows inside the layer."""
+    settings = {"time_constant": time_constant, "switching_gain": gain, "boundary_layer": layer}
+    with pytest.raises(ValueError, match=f"= {per_tick:.3g} > 2") as info:
+        SlidingStrutLaw(preset(), settings, PERIOD)
+    message = str(info.value)
+    assert "switching_gain" in message and "boundary_layer" in message
+    if time_constant > PERIOD:  # the suggested layer is the one with h (1/T_L + K/Phi) = 1
+        suggested = float(message.rsplit("boundary_layer >= ", 1)[1].split()[0])
+        assert PERIOD * (1.0 / time_constant + gain / suggested) == pytest.approx(1.0, rel=1e-3)
+    else:
+        assert "monotone" not in message
+
+
+def test_switching_term_just_inside_the_limit_is_built():
+    """h (1/T_L + K/Phi) = 1.99 warns and builds; 0.9 (K = 2e5, Phi = 250 N) builds silently."""
+    with pytest.warns(UserWarning, match="1.99 > 1"):
+        SlidingStrutLaw(preset(), {"switching_gain": 1.89e5, "boundary_layer": 100.0}, PERIOD)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        SlidingStrutLaw(preset(), {"switching_gain": 2e5, "boundary_layer": 250.0}, PERIOD)
+
+
+def test_the_refusal_names_both_keys_of_the_configuration():
+    from suspension_controller.closed_loop import SettingRefused, check_controllers
+
+    config = preset_config("paper", ["strut_controller.switching_gain=2e5", "strut_controller.boundary_layer=100"])
+    for name in ("sliding", "adaptive"):  # the adaptive law inherits the check
+        with pytest.raises(SettingRefused) as info:
+            check_controllers(config, [name])
+        assert str(info.value).startswith("strut_controller.switching_gain, strut_controller.boundary_layer: "
+                                          f"refused by controller {name!r}")

@@ -180,11 +180,19 @@ class SlidingStrutLaw:
         self.switching_gain = s["switching_gain"]
         self.boundary_layer = s["boundary_layer"]
         if self.switching_gain > 0.0:
+            # inside the layer the held command realises psi_k+1 = (1 - h (1/T_L + K/Phi)) psi_k:
+            # above 1 psi flips sign every tick, above 2 the flips grow, and the command dithers
+            # through the valve dead zone at the layer's edge instead of converging
             per_tick = self.period * (1.0 / self.time_constant + self.switching_gain / self.boundary_layer)
+            if per_tick > 2.0:
+                raise ValueError(f"switching_gain K = {self.switching_gain} N/s with boundary_layer Phi = "
+                                 f"{self.boundary_layer} N gives h (1/T_L + K/Phi) = {per_tick:.3g} > 2 at the "
+                                 f"control period h = {self.period} s: the sampled loop inside the layer is "
+                                 f"unstable{self._monotone_hint()}")
             if per_tick > 1.0:
                 warnings.warn(f"boundary layer Phi = {self.boundary_layer} N is thin for K = {self.switching_gain} "
                               f"N/s at this period: inside it psi changes sign every tick (h (1/T_L + K/Phi) "
-                              f"= {per_tick:.2f} > 1; > 2 is unstable)", stacklevel=2)
+                              f"= {per_tick:.2f} > 1; above 2 it is refused)", stacklevel=2)
         self.predict = s["stroke_rate_prediction"] == "half_period"
         self.hold = self.period if s["held_command"] == "exact" else None
         self.actuator = IdealStrutModel(model, self.corners)
@@ -197,6 +205,14 @@ class SlidingStrutLaw:
         self.params[HOLD] = 0.0 if self.hold is None else self.hold
         self.macro_variable = None
         self._previous_rate = None
+
+    def _monotone_hint(self):
+        """The boundary layer that makes the sampled loop monotone, h (1/T_L + K/Phi) <= 1, as a
+        clause of the refusal ("" at T_L = h, where no layer does)."""
+        room = 1.0 - self.period / self.time_constant
+        if room <= 0.0:
+            return ""
+        return f"; boundary_layer >= {self.switching_gain * self.period / room:.3g} N makes it monotone"
 
     def _check(self, strut):
         if tuple(strut.corners) != self.corners:
