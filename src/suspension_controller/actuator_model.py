@@ -19,10 +19,10 @@ exactly the column of the four-corner one.
 import math
 
 import numpy as np
-from numba import njit
 
 from suspension_plant.geometry import cylinder_kinematics, design_length, transmission_ratio
 from suspension_plant.hydraulics import gas_volume, orifice_conductance, orifice_flow
+from suspension_plant.jit import njit
 
 #: indices of `IdealStrutModel.params`, the model's constants as one float vector for the kernels
 (L1, L2, PISTON_AREA, DEAD_VOLUME, BULK_MODULUS, VISCOUS_FRICTION, VIRTUAL_WORK, DISCHARGE, ORIFICE_AREA,

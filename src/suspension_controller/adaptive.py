@@ -38,9 +38,9 @@ estimated force equals the load cell's at take-over (no jump).
 """
 
 import numpy as np
-from numba import njit
 
 from suspension_params import POSITIVE
+from suspension_plant.jit import njit
 
 from .actuator_model import as_shape, held_flow, strut_terms
 from .settings import setting

@@ -37,13 +37,13 @@ Each law's tick is one numba kernel over the batch (`_synergetic_kernel` here,
 import math
 
 import numpy as np
-from numba import njit
 
 from suspension_params import POSITIVE
 from suspension_plant import equilibrium
 from suspension_plant import parameters as P
 from suspension_plant.equilibrium import allocation_matrix
 from suspension_plant.geometry import cylinder_kinematics
+from suspension_plant.jit import njit
 
 from .actuator_model import dz_from_stroke
 from .settings import resolve, setting

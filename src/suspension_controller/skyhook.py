@@ -55,12 +55,12 @@ through psi's first-order convergence, T_L = 10 ms.
 import math
 
 import numpy as np
-from numba import njit
 
 from suspension_params import POSITIVE
 from suspension_plant import equilibrium
 from suspension_plant import parameters as P
 from suspension_plant.geometry import cylinder_kinematics
+from suspension_plant.jit import njit
 
 from .actuator_model import as_shape
 from .body_law import RATE_SETTINGS, BodyLawBase, allocate

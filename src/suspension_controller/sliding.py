@@ -43,9 +43,9 @@ import math
 import warnings
 
 import numpy as np
-from numba import njit
 
 from suspension_params import POSITIVE
+from suspension_plant.jit import njit
 
 from .actuator_model import IdealStrutModel, as_shape, held_flow, strut_terms
 from .settings import resolve, setting

@@ -1,7 +1,7 @@
 """Non-ideal actuator: Bouc-Wen hysteresis on the strut force (eq. 15), dead zone and saturation
 on the valve command, and the bump stops at the ends of the stroke."""
 
-from numba import njit
+from .jit import njit
 
 
 @njit(cache=True)

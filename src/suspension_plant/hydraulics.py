@@ -27,7 +27,7 @@ cavitates as they were and keeps the right-hand side continuous (see `oil_column
 
 import math
 
-from numba import njit
+from .jit import njit
 
 
 @njit(cache=True)

@@ -13,7 +13,6 @@ Outputs y (N_OUT,): what a car's sensors give, laid out by the names below.
 import math
 
 import numpy as np
-from numba import njit
 
 from . import parameters as P
 from .actuator import bump_stop_force, hysteresis_rate, real_strut_force
@@ -27,6 +26,7 @@ from .hydraulics import (
     oil_column,
     orifice_flow,
 )
+from .jit import njit
 from .tyre import tyre_force
 
 # Reassociation and contraction only: the NaN and infinity checks must survive optimisation.

@@ -16,12 +16,12 @@ bit.
 """
 
 import numpy as np
-from numba import njit
 
 from . import model as m
 from . import parameters as P
 from .actuator import hysteresis_stiffness, valve_flow
 from .corners import N_CORNERS
+from .jit import njit
 
 OK = -1
 _ACC_P_NOT_POSITIVE = 2000
