@@ -41,14 +41,23 @@ class CpuSampler:
                     self.samples.setdefault(pid, (seen[0], []))[1].append((time.time_ns(), seen[1]))
             time.sleep(0.1)
 
-    def by_node(self, since_ns):
-        """CPU seconds of each node from wall time `since_ns` to its last sample (a node idles at
-        the end of the run)."""
+    def until(self, since_ns):
+        """CPU seconds of each node up to wall time `since_ns` (its last sample before; its start-up
+        when `since_ns` is tick 0)."""
         totals = {}
         for name, series in self.samples.values():
             before = [cpu for t, cpu in series if t <= since_ns]
-            totals[name] = totals.get(name, 0.0) + series[-1][1] - (before[-1] if before else 0.0)
+            totals[name] = totals.get(name, 0.0) + (before[-1] if before else 0.0)
         return totals
+
+    def by_node(self, since_ns):
+        """CPU seconds of each node from wall time `since_ns` to its last sample (a node idles at
+        the end of the run)."""
+        start = self.until(since_ns)
+        totals = {}
+        for name, series in self.samples.values():
+            totals[name] = totals.get(name, 0.0) + series[-1][1]
+        return {name: total - start[name] for name, total in totals.items()}
 
 
 def _descendants(parent):
@@ -156,6 +165,9 @@ def breakdown(duration, sets):
           f"{1e6 * ser:.0f} us, deserialising {1e6 * de:.0f} us ({decoded} decoded; the recorder keeps raw bytes), "
           f"recorder {1e6 * recorder:.0f} us, the rest {1e6 * rest:.0f} us "
           f"({1e6 * rest / deliveries:.0f} us per delivery: DDS, wake-up, executor, callback)")
+    started = sampler.until(first_clock_ns)
+    print("  CPU to start, launch to tick 0 [s]: " + ", ".join(
+        f"{name} {seconds:.2f}" for name, seconds in sorted(started.items(), key=lambda kv: -kv[1])))
     for what, table in (("the graph's bytes, tick_cdr", costs), ("rclpy objects", objects)):
         print(f"  per message [us] (build, serialise, deserialise), {what}: " + ", ".join(
             f"{kind} {1e6 * b:.1f}/{1e6 * s:.1f}/{1e6 * d:.1f}" for kind, (b, s, d) in table.items()))
