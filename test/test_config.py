@@ -105,7 +105,11 @@ def test_controller_sections_hold_every_registered_setting_and_the_model_overrid
         keys = set(schema.params(section))
         settings = {s.key for name in registry.names() for s in registry.get(name).settings_table(section)}
         overrides = {"model." + key for key in schema.params(schema.SHARED)}
-        assert keys == settings | overrides
+        scoped = {f"{name}.{key}" for name in registry.names()   # for one controller only, if it has the section
+                  for key in {s.key for s in registry.get(name).settings_table(section)} | (
+                      overrides if registry.get(name).settings_table(section) else set())}
+        assert keys == settings | overrides | scoped
+        assert all(schema.lookup(section, key).optional for key in scoped)
     row = schema.lookup("strut_controller", "time_constant")
     assert (row.default, row.min, row.min_exclusive, row.max, row.read_only) == (0.01, 0.0, True, 1.0, False)
     assert row.description.endswith("(controllers: sliding, adaptive, skyhook)")
