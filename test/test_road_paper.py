@@ -102,8 +102,23 @@ def test_same_seed_same_road_bit_for_bit_and_documented_stream():
         for k in range(n):
             z = a * z + (1.0 - a) * GAIN * (np.sqrt(power / sample_time) * e[k + 1])
             expected[k + 1, i] = z
-    # Bit for bit: lfilter does the same two roundings per step as the loop (numpy, scipy pinned).
+    # Bit for bit: the generator's recursion does the same two roundings per step as this loop.
     assert np.array_equal(road, expected)
+
+
+def test_batch_roads_are_scipy_lfilter_bit_for_bit():
+    """The recursion the generator runs in numpy (not to import scipy.signal in the road node)
+    gives what scipy.signal.lfilter of the same drive gives, which made these roads before."""
+    from scipy.signal import lfilter
+    powers, seeds, duration, sample_time = [1.0e-2, 1.0, 0.0], [2, 7, 4], 2.0, 2.0e-3
+    roads = paper_roads(powers, seeds, duration, sample_time, GAIN, CUTOFF)
+    a, n = lag_pole(sample_time, CUTOFF), roads.shape[1] - 1
+    for b, (power, seed) in enumerate(zip(powers, seeds)):
+        e = np.array([np.random.default_rng(c).standard_normal(n + 1) for c in np.random.SeedSequence(seed).spawn(4)])
+        z0 = np.sqrt(held_noise_variance(power, sample_time, GAIN, CUTOFF)) * e[:, 0]
+        drive = (1.0 - a) * GAIN * (np.sqrt(power / sample_time) * e[:, 1:])
+        rest, _ = lfilter([1.0], [1.0, -a], drive, axis=-1, zi=(a * z0)[:, None])
+        assert np.array_equal(roads[b], np.column_stack([z0, rest]).T)
 
 
 def test_batch_rows_equal_single_calls_bit_for_bit():

@@ -68,18 +68,19 @@ def paper_roads(powers, seeds, duration, sample_time, gain=1.0e-3, cutoff_hz=30.
         for i, child in enumerate(np.random.SeedSequence(seed).spawn(4)):
             normals[b, i] = np.random.default_rng(child).standard_normal(n + 1)
 
-    # Every operation below is elementwise or per row (lfilter filters each 1-D slice with the
-    # same loop), so a row never depends on the other rows of the batch.
+    # Every operation below is elementwise, so a row never depends on the other rows of the batch.
     stationary_std = np.sqrt(held_noise_variance(powers, sample_time, gain, cutoff_hz))[:, None, None]
     noise_std = np.sqrt(powers / sample_time)[:, None, None]
-    z0 = stationary_std[..., 0] * normals[..., 0]
-    roads = np.empty_like(normals)
-    roads[..., 0] = z0
-    if n > 0:
-        from scipy.signal import lfilter  # at use: scipy.signal costs a node that makes no road 0.3 s to start
-        drive = (1.0 - a) * gain * (noise_std * normals[..., 1:])
-        roads[..., 1:], _ = lfilter([1.0], [1.0, -a], drive, axis=-1, zi=(a * z0)[..., None])
-    return np.ascontiguousarray(roads.transpose(0, 2, 1))
+    drive = ((1.0 - a) * gain * (noise_std * normals[..., 1:])).transpose(2, 0, 1)  # (n, B, 4)
+    roads = np.empty((n + 1,) + normals.shape[:2])
+    z = roads[0] = stationary_std[..., 0] * normals[..., 0]
+    # the recursion one tick at a time over the whole batch: the same two roundings per step as
+    # scipy.signal.lfilter([1], [1, -a]), which gave these roads before, bit for bit, without
+    # importing scipy.signal (about 0.5 s of CPU of the road generator node's start, for a loop of
+    # a few microseconds per tick)
+    for k in range(n):
+        z = roads[k + 1] = a * z + drive[k]
+    return np.ascontiguousarray(roads.transpose(1, 0, 2))
 
 
 def paper_road(power, duration, sample_time, gain=1.0e-3, cutoff_hz=30.0, seed=1):
