@@ -158,7 +158,7 @@ def available_presets(config_dir=None):
     return sorted(p.stem for p in Path(config_dir or PRESET_DIR).glob("*.yaml"))
 
 
-def load_config(preset="paper", params_files=(), sets=(), config_dir=None):
+def load_config(preset="paper", params_files=(), sets=(), config_dir=None, rest_check=True):
     """Load a preset, overlay params files then ``--set`` strings, validate, and return a Config.
 
     ``preset``: a preset name (``paper``, ``realistic``: ``<config_dir>/<name>.yaml``) or a path to
@@ -168,7 +168,10 @@ def load_config(preset="paper", params_files=(), sets=(), config_dir=None):
     (``vehicle.body_mass=1800``); the value is YAML (``1e-3``, ``[1, 2, 3, 4]``, ``paper``).
     A parameter with a default (a controller's setting) has it unless a layer sets it.
     Raises ConfigError on the first problem; warns (ConfigWarning) for each corner whose
-    accumulator precharge exceeds its static cylinder pressure.
+    accumulator precharge exceeds its static cylinder pressure. ``rest_check=False`` skips solving
+    the car's static equilibrium, and so those warnings and the refusal of a car without one: for
+    a caller that never uses the rest state (a graph node that neither solves nor simulates the
+    car; the solve costs it scipy.optimize and a numba kernel, about 0.3 s of CPU to start).
     """
     if isinstance(params_files, (str, Path)):
         params_files = (params_files,)
@@ -207,7 +210,7 @@ def load_config(preset="paper", params_files=(), sets=(), config_dir=None):
     config = Config(shared=ordered[SHARED],
                     nodes={s: ordered[s] for s in schema.node_sections()}, sources=sources)
     _cross_check(config, origin, sources)
-    for message in _precharge_warnings(config, origin, sources):
+    for message in _precharge_warnings(config, origin, sources) if rest_check else ():
         warnings.warn(message, ConfigWarning, stacklevel=2)
         config.warnings.append(message)
     return config

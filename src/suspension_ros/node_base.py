@@ -7,8 +7,9 @@ Parameters. A node declares the shared (``/**``) parameters and those of its own
 the values of ``load_config(preset, <every --params-file given>)``, so ``--ros-args --params-file
 config/paper.yaml`` and ``-p key:=value`` both work, for namespaced nodes too (the file's
 ``strut_controller`` section applies to ``/fr/strut_controller``). Every value is then checked
-again by the configuration loader (ranges, choices, cross checks) and a bad one stops the node
-with the loader's message. Then the node-local parameters: `PRESET` and `EVERY_NODE`, which
+again by the configuration loader (ranges, choices, cross checks; the static equilibrium too in
+a node that uses the car's rest state, `USES_REST`) and a bad one stops the node with the
+loader's message. Then the node-local parameters: `PRESET` and `EVERY_NODE`, which
 every node has, and the node's own (`extra_parameters`), each checked by `Param.normalise`. A
 parameter set at run time goes through the same check and is refused with its reason; most are
 read-only (the plant packs the configuration once, the road is seeded once).
@@ -101,6 +102,10 @@ class GraphBehaviour:
 
     SECTION = None
     LOCAL = ()
+    #: the node uses the car's rest state (solves or simulates it): its configuration is refused
+    #: without a static equilibrium, as the launching command refuses it; a node that does not
+    #: (False) leaves that solve out of its start (`load_config`'s rest_check)
+    USES_REST = True
     #: the node's work is done and its process may end (`main_for` spins until then)
     done = False
 
@@ -135,7 +140,7 @@ class GraphBehaviour:
         try:
             with warnings.catch_warnings():  # the launcher shows them once, not every node
                 warnings.simplefilter("ignore", ConfigWarning)
-                config = load_config(preset, files)
+                config = load_config(preset, files, rest_check=self.USES_REST)
         except ConfigError as exc:
             raise SystemExit(f"{self.get_fully_qualified_name()}: configuration error: {exc}") from None
         sections = [schema.SHARED] + ([self.SECTION] if self.SECTION in schema.node_sections() else [])
@@ -161,7 +166,7 @@ class GraphBehaviour:
             try:
                 with warnings.catch_warnings():
                     warnings.simplefilter("ignore", ConfigWarning)
-                    config = load_config(preset, files, sets)
+                    config = load_config(preset, files, sets, rest_check=self.USES_REST)
             except ConfigError as exc:
                 raise SystemExit(f"{self.get_fully_qualified_name()}: configuration error: {exc}") from None
         return config

@@ -21,6 +21,7 @@ from suspension_ros.tick_cdr import TickCdr
 
 class BodyController(ControllerPlumbing, LifecycleGraphNode):
     SECTION = BODY_SECTION
+    USES_REST = False  # its law starts from its first measurement (the struts keep the rest requests)
 
     def extra_parameters(self, config):
         name, controller = chosen_controller(self, "body_controller")

@@ -44,6 +44,7 @@ JOINT_STATE = "sensor_msgs/msg/JointState"
 
 class Metrics(GraphNode):
     SECTION = "metrics"
+    USES_REST = False  # it records and scores what the plants send
     LOCAL = (
         Param("out", STR, "run.mcap", "", "path of the MCAP bag to write"),
         Param("controller", STR, "sliding", "", "controller under test (metadata)"),

@@ -22,6 +22,7 @@ from suspension_ros.tick_cdr import TickCdr
 
 class RoadGenerator(GraphNode):
     SECTION = "road_generator"
+    USES_REST = False  # it makes the road only
     LOCAL = (
         Param("lookahead", INT, 2, "", "road samples published ahead of the tick the plant needs", min=0, max=100),
         Param("road_from", STR, "", "", "bag whose recorded /road samples are published instead of a generated "
