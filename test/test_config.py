@@ -310,6 +310,19 @@ def test_no_static_equilibrium_is_refused():
     refused(sets=["vehicle.body_mass=20000"], match=["--set vehicle.body_mass=20000", "static equilibrium"])
 
 
+def test_without_the_rest_check_neither_refusal_nor_warnings():
+    """rest_check=False (a node that never uses the rest state) loads what only the equilibrium
+    refuses, without the precharge warnings the paper preset otherwise gives, and the same values."""
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        unchecked = load_config(sets=["strut.stroke_max=0.01"], rest_check=False)
+        plain = load_config(rest_check=False)
+    assert unchecked.shared["strut.stroke_max"] == 0.01
+    assert plain.warnings == [] and not [w for w in caught if issubclass(w.category, ConfigWarning)]
+    checked = load_config()
+    assert len(checked.warnings) == 2 and plain.to_ros_yaml() == checked.to_ros_yaml()
+
+
 @pytest.mark.parametrize("text, problem", [
     ("/**:\n  ros__parameters:\n    vehicle: {body_mass: 1800\n", "invalid YAML"),
     ("/**:\n  ros__parameters:\n    control_rate_hz: 1.0\n    control_rate_hz: 2.0\n", "duplicate key"),

@@ -112,3 +112,17 @@ def test_a_node_takes_the_settings_scoped_to_its_controller(strut, tmp_path):
     assert all(n.param("boundary_layer") == 400.0 for n in got.values())
     assert not got["sliding"].has_parameter("sliding.switching_gain")   # one name per setting on a node
     assert got["sliding"].swap.check({"switching_gain": 6e4}) is None   # changed at run time under its own name
+
+
+def test_only_a_node_that_uses_the_rest_state_refuses_a_car_without_one(strut):
+    """A strut controller (it solves the closed-loop rest) refuses a car with no static
+    equilibrium, naming it; the road generator, which never uses the rest state, loads it."""
+    from suspension_ros.nodes.road_generator import RoadGenerator
+    with pytest.raises(SystemExit, match="configuration error: .*strut.stroke_max.*no static equilibrium"):
+        strut("strut.stroke_max:=0.01")
+    args = ["--ros-args", "-p", "strut.stroke_max:=0.01", "-p", "duration:=0.1"]
+    road = RoadGenerator(args=args, cli_args=args)
+    try:
+        assert road.config.shared["strut.stroke_max"] == 0.01 and road.config.warnings == []
+    finally:
+        road.destroy_node()
