@@ -6,10 +6,10 @@ import os
 import socket
 import subprocess
 import sys
-import time
 
 import pytest
 
+from support import Probe
 from suspension_ros.launch import free_domain
 
 STRAY = """
@@ -58,10 +58,8 @@ def test_a_second_publisher_of_a_valve_command_fails_the_run_naming_both(ros_dom
     domain = ros_domain()
     proc = _run(domain, tmp_path, 30.0)
     try:
-        # the graph is up once the plant's log is there and the recorder's bag
-        deadline = time.monotonic() + 120
-        while not (tmp_path / "run.mcap").exists() and time.monotonic() < deadline:
-            time.sleep(0.2)
+        with Probe(domain) as probe:   # the graph is up, every node of it, once lockstep runs
+            probe.wait_sim(0.01, timeout=120, proc=proc)
         stray = _stray(domain, "/fl/valve_command")
         try:
             _, err = proc.communicate(timeout=60)

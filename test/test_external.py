@@ -13,12 +13,11 @@ import os
 import signal
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import pytest
 
-from support import processes_mentioning
+from support import Probe, processes_mentioning
 from suspension_bag import read_messages
 from suspension_ros import topics as T
 from suspension_ros.launch import EXTERNAL_PROFILE
@@ -45,7 +44,7 @@ def _run(tmp_path, domain, *more, duration=DURATION, during=None, example=EXAMPL
                                 fqn, "--json", "--quiet", *more],
                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
         if during:
-            during(node, tmp_path)
+            during(node, domain)
         out, err = run.communicate(timeout=300)
     finally:
         node.kill()
@@ -97,11 +96,9 @@ def test_repeated_and_composed_runs_are_bit_identical(runs):
     assert runs["composed"][0]["external"] == ["/fr/strut_controller"]
 
 
-def _kill_when_running(node, out):
-    deadline = time.monotonic() + 200
-    while not (out / "run.mcap").exists() and time.monotonic() < deadline:
-        time.sleep(0.1)
-    time.sleep(3.0)  # some hundred ticks in
+def _kill_when_running(node, domain):
+    with Probe(domain) as probe:   # lockstep runs once every node is up: some hundred ticks in
+        probe.wait_sim(0.3, timeout=200)
     node.send_signal(signal.SIGKILL)
 
 
