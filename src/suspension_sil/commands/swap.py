@@ -124,9 +124,8 @@ def swap(client, target, retire, timeout):
     plant's reason, TimeoutError when something does not answer."""
     from lifecycle_msgs.msg import Transition
 
-    from suspension_plant.corners import CORNERS
     from suspension_ros import topics as T
-    from suspension_ros.topics import set_of
+    from suspension_ros.topics import set_node_names
     end = time.monotonic() + timeout
     left = lambda: max(0.1, end - time.monotonic())  # noqa: E731
     launched = list(client.parameter("/plant", "graph", left()))
@@ -138,8 +137,7 @@ def swap(client, target, retire, timeout):
         while True:
             graph = launched + sorted(client.nodes())
             sets = {(prefix.strip("/") or root): prefix for prefix, _ in T.controller_sets(graph)}
-            struts = {n for n in graph if (where := set_of(n)) and where[1] and where[0] == sets.get(name)}
-            if name in sets and len(struts) == len(CORNERS):
+            if name in sets and all(n in graph for n in set_node_names(sets[name], False)):  # the struts
                 return graph, sets[name]
             if time.monotonic() > end:
                 raise RuntimeError(f"no controller set {name!r} in the graph; sets: {', '.join(sets)}")
