@@ -144,6 +144,18 @@ def _inet_address(hex_address):
     return f"{ip}:{int(port, 16)}" if ipaddress.ip_address(ip).version == 4 else f"[{ip}]:{int(port, 16)}"
 
 
+def open_files(pid):
+    """What each of process `pid`'s open file descriptors points at (/proc/<pid>/fd), skipping one
+    the process closes while it is read: a running node opens and closes files meanwhile."""
+    targets = []
+    for fd in os.listdir(f"/proc/{pid}/fd"):
+        try:
+            targets.append(os.readlink(f"/proc/{pid}/fd/{fd}"))
+        except OSError:
+            continue
+    return targets
+
+
 def sockets(pid):
     """[(kind, local address)] of every socket process `pid` holds open: kind "udp", "udp6", "tcp",
     "tcp6" with the address as 'ip:port', "unix" with its path ('' when unnamed), "netlink", "raw",
@@ -151,14 +163,7 @@ def sockets(pid):
     these tables: the kernel lists an inet socket once it is bound (or connected), so one it does not
     list has no address and receives nothing. Read from /proc/<pid>/fd and the tables of the
     process's own network namespace (/proc/<pid>/net/...)."""
-    inodes = set()
-    for fd in os.listdir(f"/proc/{pid}/fd"):
-        try:
-            target = os.readlink(f"/proc/{pid}/fd/{fd}")
-        except OSError:  # closed meanwhile
-            continue
-        if target.startswith("socket:["):
-            inodes.add(target[8:-1])
+    inodes = {target[8:-1] for target in open_files(pid) if target.startswith("socket:[")}
     # the inode's column in each table, and how a row gives the address reported
     tables = {"udp": (9, lambda r: _inet_address(r[1])), "udp6": (9, lambda r: _inet_address(r[1])),
               "tcp": (9, lambda r: _inet_address(r[1])), "tcp6": (9, lambda r: _inet_address(r[1])),

@@ -40,6 +40,7 @@ from support import (  # noqa: E402
     descendants,
     in_thread,
     joined,
+    open_files,
     preset_config,
     processes,
     recover_with_cli,
@@ -69,13 +70,7 @@ def _shm_files(pid):
                 i = line.find("/dev/shm/")
                 if i >= 0:
                     out.add(line[i:].split(" (deleted)")[0].strip())
-        for fd in os.listdir(f"/proc/{pid}/fd"):
-            try:
-                target = os.readlink(f"/proc/{pid}/fd/{fd}")
-            except OSError:
-                continue
-            if target.startswith("/dev/shm/"):
-                out.add(target)
+        out.update(t for t in open_files(pid) if t.startswith("/dev/shm/"))
     except OSError:
         pass
     return out

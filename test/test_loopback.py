@@ -17,7 +17,7 @@ pytest.importorskip("rclpy")
 
 from test_graph_run import _batch, _graph_run  # noqa: E402
 
-from support import descendants, sockets  # noqa: E402
+from support import descendants, open_files, sockets  # noqa: E402
 from suspension_ros.launch import LOOPBACK_PROFILE, localhost_discovery  # noqa: E402
 
 DURATION = 0.8   # past the metrics' 0.5 s warm-up
@@ -29,7 +29,7 @@ def _node_sockets():
     found = {}
     for pid, argv in descendants(os.getpid()).items():
         if any(a.startswith("suspension_ros.") for a in argv):
-            shm = [os.readlink(f"/proc/{pid}/fd/{fd}") for fd in os.listdir(f"/proc/{pid}/fd")]
+            shm = open_files(pid)
             found[(pid, " ".join(argv))] = sockets(pid) + [("shm", p) for p in shm if p.startswith("/dev/shm/fastrtps")]
     return found
 
