@@ -92,15 +92,10 @@ def seeds_run(name, sets, controller, power, seeds, duration):
     """`controller` on the paper road at `power` for each seed of `seeds`, as one batch against
     its passive twin from the same start (a sweep's point): ([`simulate.evaluate` of each seed],
     the active RunResult, its config). `sets` as `--set` takes them; a law's refusal raises SettingRefused."""
-    from road_generator import paper_roads
     from suspension_controller.closed_loop import check_controllers
-    from suspension_sil.simulate import evaluate, run
+    from suspension_sil.sweep import point_roads, seed_results
 
     config = preset(name, list(sets) + [f"road_generator.power={float(power)!r}"])[0]
     check_controllers(config, [controller])
-    rg = config.nodes["road_generator"]
-    roads = paper_roads([power] * len(seeds), list(seeds), duration, 1.0 / config.shared["control_rate_hz"],
-                        gain=rg["gain"], cutoff_hz=rg["cutoff_hz"])
-    active = run(config, controller, roads)
-    passive = run(config, "passive", roads, start=active.start)  # a fault of either is the bench's end
-    return [evaluate(config, active, passive, b) for b in range(len(seeds))], active, config
+    results, active = seed_results(config, controller, point_roads(config, list(seeds), duration))
+    return results, active, config

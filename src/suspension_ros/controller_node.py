@@ -29,13 +29,18 @@ def lifecycle_params():
 
 def chosen_controller(node, who):
     """(name, its `controller` Param) of the controller a node runs: read from its `controller`
-    parameter before the node's parameters are declared, refused with the known names if unknown."""
-    node.declare_parameter("controller", "sliding")
-    name = node.get_parameter("controller").value
-    if name not in registry.names():
-        raise SystemExit(f"{who}: unknown controller {name!r}; known: {', '.join(registry.names())}")
-    node.undeclare_parameter("controller")
-    return name, Param("controller", STR, name, "", "controller under test", choices=registry.names())
+    parameter before the node's parameters are declared, refused with the known names if unknown.
+    Read once per node: the node's section values and its parameter table both ask."""
+    chosen = getattr(node, "_chosen_controller", None)
+    if chosen is None:
+        node.declare_parameter("controller", "sliding")
+        name = node.get_parameter("controller").value
+        if name not in registry.names():
+            raise SystemExit(f"{who}: unknown controller {name!r}; known: {', '.join(registry.names())}")
+        node.undeclare_parameter("controller")
+        chosen = node._chosen_controller = (name, Param("controller", STR, name, "", "controller under test",
+                                                        choices=registry.names()))
+    return chosen
 
 
 def build_law(node, section, make, changes=None):

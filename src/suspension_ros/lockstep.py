@@ -91,7 +91,9 @@ class Lockstep:
         self.timed_out = False  # real time's tick 0 has waited its timeout: it no longer waits for commands
         self.wait_since = self.input_since = now
         self.wall_start = self.wall_end = None
-        self.jitter = []
+        # |lateness| [s] of each paced tick, preallocated: the periodic status reads it each second
+        # (a list turned into an array each time cost the 1 kHz real-time graph a late tick a second)
+        self.jitter, self.paced = np.empty(max(n, 1)), 0
         self.deadline_misses = 0
 
     # ---------------------------------------------------------------- inputs
@@ -200,7 +202,10 @@ class Lockstep:
         """(TickCommands of the current tick at `now`, road sample k+1 it steps to)."""
         if self.realtime and self.k > 0:
             late = now - (self.wall_start + (self.k + 1) * self.dt)
-            self.jitter.append(late)
+            if self.paced == len(self.jitter):
+                self.jitter = np.concatenate([self.jitter, np.empty(len(self.jitter))])
+            self.jitter[self.paced] = abs(late)
+            self.paced += 1
             if late > self.dt:
                 self.deadline_misses += 1
         commands = CLOSED if self.selector is None else self.selector.apply(self.k, now)
@@ -235,8 +240,8 @@ class Lockstep:
         if self.wall_start is not None:
             wall = (self.wall_end or now) - self.wall_start
             values.update(wall_time_s=wall, real_time_factor=(self.k * self.dt / wall) if wall > 0 else None)
-        if self.realtime and self.jitter:
-            j = np.abs(np.array(self.jitter))
+        if self.realtime and self.paced:
+            j = self.jitter[:self.paced]
             values.update(jitter_mean_s=float(np.mean(j)), jitter_p99_s=float(np.percentile(j, 99)),
                           jitter_max_s=float(np.max(j)), deadline_misses=self.deadline_misses)
         return values

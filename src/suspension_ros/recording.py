@@ -75,13 +75,19 @@ class Acknowledgements:
 class LiveComfort:
     """Jc and Ja so far of a run of n ticks of dt [s], from the accelerations (z_s'', theta'',
     phi'') of the active and the passive body, tick by tick; the first `warmup` [s] left out as
-    `metrics.comfort` leaves them out of the final values."""
+    `metrics.comfort` leaves them out of the final values. The sums of squares grow by the ticks
+    that came since the last call: a call costs the same at the end of a long run as at its start
+    (it runs on the executor of a real-time graph)."""
 
     def __init__(self, active, passive, n, dt, warmup):
         self.topics = (active, passive)
         self.acc = {name: np.full((n + 1, 3), np.nan) for name in self.topics}
         self.last = dict.fromkeys(self.topics, -1)
         self.n, self.dt, self.warmup = n, dt, warmup
+        # tick k is trace sample k - 1; compute_metrics keeps samples i >= ceil(warmup / dt)
+        self.start = int(math.ceil(warmup / dt - 1e-9)) + 1
+        self._summed = self.start - 1  # the last tick in the sums
+        self._squares = {name: np.zeros(2) for name in self.topics}  # heave, angular (hypot) squares
 
     def add(self, topic, k, accelerations):
         if 0 <= k <= self.n:
@@ -90,18 +96,17 @@ class LiveComfort:
 
     def values(self):
         """(Jc, Ja, last tick both bodies have); NaN until the warm-up is over."""
-        a, p = (self.acc[name] for name in self.topics)
         last = min(self.last.values())
-        # tick k is trace sample k - 1; compute_metrics keeps samples i >= ceil(warmup / dt)
-        start = int(math.ceil(self.warmup / self.dt - 1e-9)) + 1
-        if last < start:
+        if last < self.start:
             return math.nan, math.nan, last
-        sa, sp = a[start:last + 1], p[start:last + 1]
-        rms = lambda x: float(np.sqrt(np.mean(x ** 2)))  # noqa: E731
-        ra, rp = rms(sa[:, 0]), rms(sp[:, 0])
-        aa, ap = rms(np.hypot(sa[:, 1], sa[:, 2])), rms(np.hypot(sp[:, 1], sp[:, 2]))
-        jc = ra / rp if rp > 0 else math.nan
-        ja = aa / ap if ap > 0 else math.nan
+        if last > self._summed:
+            for name in self.topics:
+                rows = self.acc[name][self._summed + 1:last + 1]
+                self._squares[name] += (np.sum(rows[:, 0] ** 2), np.sum(rows[:, 1] ** 2 + rows[:, 2] ** 2))
+            self._summed = last
+        (ha, aa), (hp, ap) = (self._squares[name] for name in self.topics)
+        jc = math.sqrt(ha / hp) if hp > 0 else math.nan
+        ja = math.sqrt(aa / ap) if ap > 0 else math.nan
         return jc, ja, last
 
 

@@ -140,10 +140,23 @@ def point_rows(value, controller, seeds, duration, config):
     """The rows of one sweep point: plain arguments in (the point's validated configuration, from
     `point_configs`), plain rows out, so a cluster worker runs it from the task alone."""
     registry.load_plugins()  # a cluster worker offers the plugins this process does
+    return _point(config, controller, value, seeds, point_roads(config, seeds, duration))
+
+
+def point_roads(config, seeds, duration):
+    """The paper roads of a point, one per seed, at the configuration's road power and gain."""
     rg = config.nodes["road_generator"]
-    roads = paper_roads([rg["power"]] * len(seeds), seeds, duration, 1.0 / config.shared["control_rate_hz"],
-                        gain=rg["gain"], cutoff_hz=rg["cutoff_hz"])
-    return _point(config, controller, value, seeds, roads)
+    return paper_roads([rg["power"]] * len(seeds), seeds, duration, 1.0 / config.shared["control_rate_hz"],
+                       gain=rg["gain"], cutoff_hz=rg["cutoff_hz"])
+
+
+def seed_results(config, controller, roads):
+    """`controller` on `roads` as one batch against its passive twin from the same start:
+    ([`simulate.evaluate` of each road], the active RunResult). PlantFault of the active batch,
+    NoEquilibrium, raise; the twin's fault is the reference's end (`run_passive`)."""
+    active = run(config, controller, roads)
+    passive, reference_fault = run_passive(config, roads, active.start)
+    return [evaluate(config, active, passive, b, reference_fault) for b in range(roads.shape[0])], active
 
 
 def _on_cluster(client, tasks, progress):
@@ -183,10 +196,7 @@ def _point(config, controller, value, seeds, roads):
 
 
 def _rows(config, controller, value, seeds, roads):
-    active = run(config, controller, roads)
-    passive, reference_fault = run_passive(config, roads, active.start)  # a fault of a batch of seeds: each alone
-    return [_row(controller, value, seed, evaluate(config, active, passive, b, reference_fault))
-            for b, seed in enumerate(seeds)]
+    return [_row(controller, value, seed, result) for seed, result in zip(seeds, seed_results(config, controller, roads)[0])]
 
 
 def _row(controller, value, seed, result):

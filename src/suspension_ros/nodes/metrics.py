@@ -53,7 +53,7 @@ class Metrics(GraphNode):
         Param("faults", STR, "", "", "the run's injected faults, ';'-separated specs (metadata: regress applies "
               "them again)"),
         Param("live_rate_hz", FLOAT, 2.0, "Hz", "rate of /metrics/comfort", min=0.1, max=50.0, read_only=False),
-        Param("flush_period", FLOAT, 0.2, "s", "bag flush period on the steady clock", min=0.01, max=0.5),
+        Param("flush_period", FLOAT, 0.05, "s", "bag flush period on the steady clock", min=0.01, max=0.5),
         Param("ack_every", INT, 5, "", "ticks between two recorder acknowledgements", min=1, max=100),
         Param("live", STR, "", "", "serve what is recorded, live, over the Foxglove WebSocket protocol at "
               "[HOST:]PORT ('': no live view)"),
