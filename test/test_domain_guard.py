@@ -51,7 +51,10 @@ def test_a_stray_publisher_in_the_domain_is_refused_before_the_start(ros_domain,
         stray.wait(timeout=10)
     assert proc.returncode == 1
     assert "/fr/valve_command published by /stray" in err
-    assert not (tmp_path / "logs" / "plant.log").exists()  # nothing of the graph was started
+    # no node of the graph joined the domain: its processes, held before ROS while the launcher
+    # looked, ended on its refusal without a word (a controller that starts logs "active: ...")
+    logs = {f.name: f.read_text() for f in (tmp_path / "logs").glob("*.log")}
+    assert "fr_strut_controller.log" in logs and set(logs.values()) == {""}, logs
 
 
 def test_a_second_publisher_of_a_valve_command_fails_the_run_naming_both(ros_domain, tmp_path):

@@ -1,5 +1,6 @@
 """The launcher's stop: a child that ignores SIGINT and SIGTERM is killed and named, one that
-stops on SIGINT is not (a stop that hangs cannot hide behind the SIGKILL)."""
+stops on SIGINT is not (a stop that hangs cannot hide behind the SIGKILL); a held node process
+starts on the launcher's go only."""
 
 import subprocess
 import sys
@@ -32,3 +33,33 @@ def test_a_child_that_ignores_sigint_and_sigterm_is_killed_and_named(tmp_path):
     for p, _ in procs.values():
         p.stdout.close()
     assert len(lines) == 1 and "/stubborn" in lines[0] and "/polite" not in lines[0] and "killed" in lines[0], lines
+
+
+
+HELD = """
+import sys
+from suspension_ros.node_base import held_start
+from suspension_ros.nodes.{module} import {cls}
+held_start([{cls}])
+print("released", "scipy.optimize" in sys.modules, flush=True)
+"""
+
+
+def test_a_held_node_process_starts_on_go_only_and_ends_on_anything_else():
+    """What the launcher starts (HELD_START) waits for its `go` on stdin before ROS, having
+    imported scipy.optimize only for a node that uses the rest state; EOF or another line (the
+    launcher gave up) end it, code 0, without starting."""
+    import os
+
+    from suspension_ros.node_base import HELD_START
+    env = dict(os.environ, **{HELD_START: "1"})
+
+    def run(text, module="road_generator", cls="RoadGenerator"):
+        return subprocess.run([sys.executable, "-c", HELD.format(module=module, cls=cls)], input=text,
+                              capture_output=True, text=True, env=env, timeout=120)
+    for text, module, cls, out in (("go\n", "road_generator", "RoadGenerator", "released False\n"),
+                                   ("go\n", "strut_controller", "StrutController", "released True\n"),
+                                   ("", "road_generator", "RoadGenerator", ""),
+                                   ("stop\n", "road_generator", "RoadGenerator", "")):
+        done = run(text, module, cls)
+        assert (done.returncode, done.stdout) == (0, out), done.stderr

@@ -17,7 +17,7 @@ exited, each external node that left the graph (a Fast DDS participant's lease: 
 strut controllers and the recorder stop waiting for it then, and only then.
 
 External nodes (`graph_plan(external=...)`): controller nodes of the graph that the launcher does
-not start. Before it starts anything it refuses a domain where another graph or a stray publisher
+not start. Before any node joins the domain it refuses one where another graph or a stray publisher
 is (`graph_probe.foreign_publishers`), prints what each external node must subscribe and publish,
 and waits until every one has those endpoints; the rest then start and run exactly as with the
 built-in nodes (the plant and recorder do not know the difference). An external node that leaves
@@ -379,6 +379,7 @@ def launch(plan, out_dir, domain_id, composed=False, timeout=None, echo=None, ex
     run exceeds `timeout` [s] of wall time (counted from the start of the nodes),
     KeyboardInterrupt on Ctrl-C / SIGTERM (after the clean stop)."""
     from .graph_probe import GraphProbe
+    from .node_base import HELD_START
     logs = os.path.join(out_dir, "logs")
     os.makedirs(logs, exist_ok=True)
     env = graph_env(domain_id)
@@ -400,10 +401,6 @@ def launch(plan, out_dir, domain_id, composed=False, timeout=None, echo=None, ex
             probe = GraphProbe(domain_id)
             probe.watch_lifecycle(controller_nodes(plan))
             guard = _Guard(probe, table, plan, domain_id, guests)
-            guard.before_start(DISCOVERY_S)
-            _wait_for_external(probe, table, external, external_timeout, echo)
-            guard.before_start(0.0)
-            t0 = time.monotonic()
             if composed:
                 with open(plan_path, "w") as f:
                     json.dump([asdict(s) for s in plan], f, indent=1)
@@ -411,10 +408,18 @@ def launch(plan, out_dir, domain_id, composed=False, timeout=None, echo=None, ex
             else:
                 groups = [(s.fqn, [sys.executable, "-m", s.module] + s.ros_args + LOG_ARGS) for s in plan
                           if not s.external]
+            # started now, held before rclpy (`node_base.held_start`): they import while the
+            # domain is checked, and no participant of theirs is there to be checked
             for name, cmd in groups:
                 log = open(os.path.join(logs, name.strip("/").replace("/", "_") + ".log"), "w")
-                procs[name] = (subprocess.Popen(cmd, env=env, stdout=log, stderr=subprocess.STDOUT,
-                                                stdin=subprocess.DEVNULL, preexec_fn=die_with_parent), log)
+                procs[name] = (subprocess.Popen(cmd, env={**env, HELD_START: "1"}, stdout=log,
+                                                stderr=subprocess.STDOUT, stdin=subprocess.PIPE, bufsize=0,
+                                                preexec_fn=die_with_parent), log)
+            guard.before_start(DISCOVERY_S)
+            _wait_for_external(probe, table, external, external_timeout, echo)
+            guard.before_start(0.0)
+            t0 = time.monotonic()
+            _let_go(procs, b"go\n")
             recorder = "composed" if composed else "/metrics"
             checked, gone, watched, own = t0, set(), set(), {spec.fqn for spec in plan}
             while True:
@@ -458,6 +463,7 @@ def launch(plan, out_dir, domain_id, composed=False, timeout=None, echo=None, ex
         for s in old:
             signal.signal(s, signal.SIG_IGN)
         try:
+            _let_go(procs, b"", wait=5.0)  # still held (a refused domain): they end, having joined nothing
             stop_all(procs, echo=echo)
         finally:
             for s, h in old.items():
@@ -466,6 +472,28 @@ def launch(plan, out_dir, domain_id, composed=False, timeout=None, echo=None, ex
                 os.remove(plan_path)
             if probe is not None:
                 probe.close()
+
+
+def _let_go(procs, line, wait=0.0):
+    """Write `line` to the stdin of each held process and close it (`node_base.held_start`: b"go\\n"
+    starts it, anything else ends it); with `wait`, give those told to end up to `wait` [s] to
+    finish their imports and do so (a SIGINT then would end them with a traceback in the log)."""
+    told = []
+    for proc, _ in procs.values():
+        if proc.stdin is None or proc.stdin.closed:
+            continue
+        try:
+            proc.stdin.write(line)
+        except BrokenPipeError:  # it died held: its exit code says why
+            pass
+        proc.stdin.close()
+        told.append(proc)
+    end = time.monotonic() + wait
+    for proc in told if wait else ():
+        try:
+            proc.wait(timeout=max(0.0, end - time.monotonic()))
+        except subprocess.TimeoutExpired:
+            pass
 
 
 def stop_all(procs, grace=5.0, echo=None):
@@ -506,11 +534,13 @@ def composed_main(plan_path):
     import rclpy
 
     from . import intraprocess
-    from .node_base import ignore_keyboard_interrupt, spin
+    from .node_base import held_start, ignore_keyboard_interrupt, spin
     with open(plan_path) as f:
         everything = [NodeSpec(**d) for d in json.load(f)]
-    ignore_keyboard_interrupt()
     plan = [spec for spec in everything if not spec.external]
+    classes = [getattr(importlib.import_module(spec.module), spec.node_class) for spec in plan]
+    held_start(classes)
+    ignore_keyboard_interrupt()
     fqns = [spec.fqn for spec in plan]
     # what an external node publishes goes through DDS: an in-process subscription would not hear it
     intraprocess.use(t.name for t in T.topics([s.fqn for s in everything])
@@ -519,8 +549,7 @@ def composed_main(plan_path):
     nodes = []
     code = 0
     try:
-        for spec in plan:
-            cls = getattr(importlib.import_module(spec.module), spec.node_class)
+        for spec, cls in zip(plan, classes):
             nodes.append(cls(args=spec.ros_args, cli_args=spec.ros_args))
         recorder = next(n for n in nodes if n.get_fully_qualified_name() == "/metrics")
         spin(nodes, until=lambda: recorder.done)

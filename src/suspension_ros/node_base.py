@@ -418,10 +418,33 @@ def end_process(code):
     os._exit(code)
 
 
+#: set by the launcher for the processes it starts: wait for its go (`held_start`)
+HELD_START = "SUSPENSION_SIL_HELD_START"
+
+
+def held_start(classes):
+    """In a process the launcher started (HELD_START set): import what the start of nodes of
+    `classes` needs beyond their modules (scipy.optimize, for the equilibrium of a node that uses
+    the rest state), then wait for the launcher's ``go`` line on stdin, before any ROS
+    participant exists: the launcher checks the domain meanwhile (3 s), and a node's imports are
+    about half of its CPU to start. Anything but ``go`` (the launcher gave up) ends the process."""
+    if os.environ.get(HELD_START) != "1":
+        return
+    if any(c.USES_REST for c in classes):
+        import scipy.optimize  # noqa: F401
+    try:
+        line = sys.stdin.readline()
+    except KeyboardInterrupt:
+        line = ""
+    if line.strip() != "go":
+        end_process(0)
+
+
 def main_for(cls, args=None):
     """`main(args=None)` of a node: init, build the node, spin, close, end the process with the
     node's exit code (`end_process`: it does not return)."""
     argv = list(sys.argv if args is None else args)
+    held_start([cls])
     ignore_keyboard_interrupt()
     rclpy.init(args=argv)
     node = None
