@@ -101,6 +101,12 @@ def _per_call(fn, repeat=2000):
     return (time.perf_counter() - start) / repeat
 
 
+def _arguments(y):
+    """The arguments of each per-tick message builder: outputs `y`, tick 7."""
+    return {"odometry": (y, 7), "accel": (y, 7), "strut_state": (y, 1, 7), "plant_corners": (y, 7),
+            "road": (y[:4], 7), "requested_force": (1.0, 2.0, 7), "valve_command": (3e-5, 7), "clock": (7,)}
+
+
 def message_costs(dt):
     """{kind: (build, serialise, deserialise)} [s] per message of the per-tick messages (the plant's
     outputs with a real output vector, the controllers' requests and commands), as the graph's
@@ -112,8 +118,7 @@ def message_costs(dt):
     from suspension_ros.tick_cdr import TickCdr
     dt_ns = int(round(dt * 1e9))
     msgs, cdr, y = T.Messages(dt_ns), TickCdr(dt_ns), np.linspace(0.1, 1.0, m.N_OUT)
-    arguments = {"odometry": (y, 7), "accel": (y, 7), "strut_state": (y, 1, 7), "plant_corners": (y, 7),
-                 "road": (y[:4], 7), "requested_force": (1.0, 2.0, 7), "valve_command": (3e-5, 7), "clock": (7,)}
+    arguments = _arguments(y)
     graph, objects = {}, {}
     for kind, args in arguments.items():
         msg, data = getattr(msgs, kind)(*args), getattr(cdr, kind)(*args)
@@ -123,6 +128,39 @@ def message_costs(dt):
         objects[kind] = (_per_call(lambda: getattr(msgs, kind)(*args)), _per_call(lambda: serialize_message(msg)),
                          _per_call(lambda: deserialize_message(wire, type(msg))))
     return graph, objects
+
+
+#: the per-tick message kind (`tick_cdr` builder) by the end of its topic's name
+KINDS = {"strut_state": "strut_state", "valve_command": "valve_command", "requested_force": "requested_force",
+         "odom": "odometry", "accel": "accel", "road": "road", "corners": "plant_corners", "clock": "clock"}
+
+
+def bag_write_cost(dt, table, flush_period=0.05):
+    """[s] per message of the recorder's bag writes (`BagWriter.write` of the bytes of each
+    per-tick topic of `table`, a flush every `flush_period` of ticks included), one second of ticks
+    written to a file."""
+    import tempfile
+
+    from suspension_bag.write import BagWriter
+    from suspension_ros.tick_cdr import TickCdr
+    cdr, y = TickCdr(int(round(dt * 1e9))), np.linspace(0.1, 1.0, m.N_OUT)
+    arguments = _arguments(y)
+    topics = [t for t in table if t.per_tick]
+    data = []
+    for t in topics:
+        kind = KINDS[t.name.rsplit("/", 1)[-1]]
+        data.append((t.name, getattr(cdr, kind)(*arguments[kind])))
+    with tempfile.TemporaryDirectory() as tmp, BagWriter(os.path.join(tmp, "bag.mcap")) as bag:
+        for t in topics:
+            bag.add_topic(t.name, t.type)
+        n, every = int(round(1.0 / dt)), max(1, int(round(flush_period / dt)))
+        start = time.perf_counter()
+        for k in range(n):
+            for name, payload in data:
+                bag.write(name, payload, k)
+            if (k + 1) % every == 0:
+                bag.flush()
+        return (time.perf_counter() - start) / (n * len(data))
 
 
 def numerics_per_tick(duration, sets):
@@ -166,6 +204,9 @@ def breakdown(duration, sets):
           f"recorder {1e6 * recorder:.0f} us, the rest {1e6 * rest:.0f} us "
           f"({1e6 * rest / deliveries:.0f} us per delivery: DDS, wake-up, executor, callback)")
     started = sampler.until(first_clock_ns)
+    write = bag_write_cost(dt, table)
+    print(f"  the recorder's bag writes: {1e6 * write:.1f} us a message, flushes included "
+          f"({1e6 * messages * write:.0f} us of its {1e6 * recorder:.0f} us a tick)")
     print("  CPU to start, launch to tick 0 [s]: " + ", ".join(
         f"{name} {seconds:.2f}" for name, seconds in sorted(started.items(), key=lambda kv: -kv[1])))
     for what, table in (("the graph's bytes, tick_cdr", costs), ("rclpy objects", objects)):

@@ -56,6 +56,9 @@ from suspension_sil.report import build_report  # noqa: E402
 KILL_AT = 0.3          # sim time [s] at which a process is killed
 REPLACE_AT = 0.5       # sim time [s] at which a replacement process is brought up
 DURATION = 1.0         # sim time of every run [s]
+#: sim time [s] of a run the test ends early (kill, Ctrl-C): the test's probe must see /clock pass
+#: KILL_AT before the run could end, however long its discovery of the plant takes
+INTERRUPTED = 5.0
 DT = 1e-3              # control period of the paper preset [s]
 
 
@@ -153,10 +156,10 @@ def _config(sets=()):
 
 
 @contextlib.contextmanager
-def _run_cli(out, domain, *extra):
+def _run_cli(out, domain, *extra, duration=DURATION):
     """`suspension-sil run` as a subprocess (its own session, like a terminal's job); killed
     with its session if the test fails before it ends."""
-    cmd = [sys.executable, "-m", "suspension_sil", "run", "--duration", repr(DURATION), "--out", str(out),
+    cmd = [sys.executable, "-m", "suspension_sil", "run", "--duration", repr(duration), "--out", str(out),
            "--domain-id", str(domain), *extra]
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                             start_new_session=True)
@@ -568,7 +571,7 @@ def test_plant_killed_fails_the_run_naming_it(tmp_path, ros_domain):
     domain = ros_domain()
     with Watch() as watch, Probe(domain) as probe:
         # the passive controller (no body node, one process fewer) and an early kill: quicker
-        with _run_cli(tmp_path, domain, "--controller", "passive") as proc:
+        with _run_cli(tmp_path, domain, "--controller", "passive", duration=INTERRUPTED) as proc:
             probe.wait_sim(0.1, proc=proc)
             watch.kill("suspension_ros.nodes.plant", "/")
             code, _, stderr = _finish(proc)
@@ -585,7 +588,7 @@ def test_plant_killed_fails_the_run_naming_it(tmp_path, ros_domain):
 def test_sigint_stops_every_process_and_finishes_the_bag(tmp_path, ros_domain):
     domain = ros_domain()
     with Watch() as watch, Probe(domain) as probe:
-        with _run_cli(tmp_path, domain) as proc:
+        with _run_cli(tmp_path, domain, duration=INTERRUPTED) as proc:
             probe.wait_sim(KILL_AT, proc=proc)
             proc.send_signal(signal.SIGINT)
             code, _, stderr = _finish(proc)
@@ -596,7 +599,7 @@ def test_sigint_stops_every_process_and_finishes_the_bag(tmp_path, ros_domain):
     _no_tracebacks(tmp_path)
     assert _complete(tmp_path / "run.mcap")
     counts = topic_counts(tmp_path / "run.mcap")
-    assert 0.3 / DT <= counts["/clock"] < DURATION / DT + 1
+    assert 0.3 / DT <= counts["/clock"] < INTERRUPTED / DT + 1
 
 
 # ---------------------------------------------------------------- the recorder dies
@@ -605,7 +608,7 @@ def test_recorder_killed_bag_reads_and_recovers(tmp_path, capsys, ros_domain):
     domain = ros_domain()
     bag = tmp_path / "run.mcap"
     with Watch() as watch, Probe(domain) as probe:
-        with _run_cli(tmp_path, domain) as proc:
+        with _run_cli(tmp_path, domain, duration=INTERRUPTED) as proc:
             probe.wait_sim(KILL_AT, proc=proc)
             _, killed_ns = watch.kill("suspension_ros.nodes.metrics", "/")
             code, _, stderr = _finish(proc)
