@@ -94,8 +94,8 @@ def test_run_gives_the_plants_their_node_local_timeouts_set_with_set(tmp_path, c
         pairs = zip(spec.ros_args, spec.ros_args[1:])
         given[spec.fqn] = dict(v.split(":=", 1) for flag, v in pairs if flag == "-p" and v.split(":=")[0] in
                                ("input_timeout", "startup_timeout", "substeps"))
-    assert given["/plant"] == given["/passive/plant"] == {"input_timeout": "5.0", "startup_timeout": "12.5"}
-    assert not any(given[n] for n in given if not n.endswith("/plant"))
+    assert given["/plant"] == {"input_timeout": "5.0", "startup_timeout": "12.5"}
+    assert not any(given[n] for n in given if n != "/plant")
     # the configuration's plant keys stay in params.yaml, which has no node-local key
     params = (tmp_path / "o" / "params.yaml").read_text()
     assert "substeps: 2" in params and "input_timeout" not in params

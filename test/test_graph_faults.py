@@ -181,7 +181,7 @@ def _finish(proc, timeout=90):
 def _no_tracebacks(out):
     """No node died of an exception, on its way out either (its log is its stdout and stderr)."""
     logs = sorted((out / "logs").glob("*.log"))
-    assert len(logs) >= 8
+    assert len(logs) >= 7  # a log per node of the smallest graph here (the passive controller: no body node)
     for log in logs:
         text = log.read_text(errors="replace")
         assert "Traceback" not in text, f"{log.name}:\n{text[-2000:]}"

@@ -213,8 +213,9 @@ def test_real_time_paces_to_the_wall_clock_and_reports_its_timing(tmp_path_facto
 
 
 def test_a_passive_twin_that_faults_ends_the_comparison_not_the_run(tmp_path_factory, ros_domain):
-    # the overlay reaches the passive plant alone (its own -p), as support.PASSIVE_ONLY's batch twin
-    overlay = [("/passive/plant", [a for s in PASSIVE_ONLY for a in ("-p", s.replace("=", ":=", 1))])]
+    # the recorder's `reference` settings reach the passive reference alone, as support.PASSIVE_ONLY's
+    # batch twin
+    overlay = [("/metrics", ["-p", f"reference:={';'.join(PASSIVE_ONLY)}"])]
     got = _graph_run(tmp_path_factory, ros_domain(), False, sets=BUMP_ROAD, extra=overlay)
     assert not got["launched"]["dead"]
     config = _config(*BUMP_ROAD)
@@ -229,7 +230,8 @@ def test_a_passive_twin_that_faults_ends_the_comparison_not_the_run(tmp_path_fac
         assert math.isclose(report["Ja"], expected["Ja"], rel_tol=1e-9)
         for key, value in expected["metrics"].items():
             assert _close(report["metrics"][key], value), key
-        assert report["node_status"]["/passive/plant"]["level"] == 2
+        assert report["node_status"]["/metrics"]["level"] == 1 and "passive reference" in \
+            report["node_status"]["/metrics"]["message"]
     # the active run went to its end, nothing dropped; the twin published up to its fault only
     topics = got["report"]["topics"]
     assert all(entry["expected"] == entry["recorded"] for entry in topics.values()), topics

@@ -5,7 +5,7 @@ of a lost one, swaps, real-time pacing and the end of the run."""
 import numpy as np
 import pytest
 
-from suspension_ros.command_selector import CLOSED, CommandSelector
+from suspension_ros.command_selector import CommandSelector
 from suspension_ros.lockstep import Done, Hold, Lockstep, Ready, Waiting
 
 DT, U_MAX = 1e-3, 1e-3
@@ -191,20 +191,6 @@ def test_real_time_waits_for_tick_0_commands_then_paces_to_the_wall_clock():
     timing = gate.timing(t1 + 4 * DT)
     assert timing["deadline_misses"] == 1
     assert timing["jitter_max_s"] == pytest.approx(1.5 * DT) and timing["jitter_mean_s"] == pytest.approx(0.95 * DT)
-
-
-def test_the_passive_twin_follows_the_clock_with_its_valves_closed():
-    gate = Lockstep(3, DT)
-    gate.road_sample(0, np.zeros(4), 0.0)
-    gate.start(0.0)
-    assert gate.ready(0.0) == Waiting(("road", "clock"))
-    gate.road_sample(1, np.zeros(4), 0.0)
-    gate.clock_at(1)
-    assert gate.ready(0.0) == Ready()
-    assert gate.take(0.0)[0] == CLOSED and CLOSED.u == (0.0,) * 4
-    gate.stepped(0.0)
-    gate.expire(1e9)                 # it waits for no command, so no timeout
-    assert gate.ready(1e9) == Waiting(("road", "clock"))
 
 
 def test_the_run_ends_after_tick_n_has_its_commands_and_the_recorder_acknowledged_it():

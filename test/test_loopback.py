@@ -50,7 +50,7 @@ def test_every_node_socket_is_on_loopback_and_the_run_equals_batch(tmp_path_fact
             seen.update(_node_sockets())
 
     graph = _graph_run(tmp_path_factory, ros_domain(), False, duration=DURATION, progress=progress)
-    assert len(seen) == len(graph["launched"]["nodes"]) == 9, sorted(seen)
+    assert len(seen) == len(graph["launched"]["nodes"]) == 8, sorted(seen)
     for (pid, argv), socks in seen.items():
         _assert_loopback(argv, socks)
         assert any(kind == "shm" for kind, _ in socks), (argv, socks)   # data by shared memory

@@ -1,17 +1,20 @@
 """The plant's run tick by tick (suspension_ros.plant_run) without ROS: what happens in which order,
-that tick k steps with the commands of tick k and road sample k+1, the passive twin following
-/clock, and what a long wait says."""
+that tick k steps with the commands of tick k and road sample k+1, and what a long wait says; the
+passive reference the recorder steps (`PassiveReference`) against the batch simulator's twin."""
 
 import numpy as np
 import pytest
 
 from support import preset_config
+from suspension_config.scenario import scenario_road
 from suspension_controller.closed_loop import closed_loop_equilibrium
+from suspension_plant import model as m
 from suspension_plant import parameters as P
 from suspension_plant.plant import Plant
-from suspension_ros.command_selector import CLOSED, CommandSelector
+from suspension_ros.command_selector import CommandSelector
 from suspension_ros.lockstep import Lockstep
-from suspension_ros.plant_run import FINISHED, Applied, Outputs, PlantRun, ReferenceLost
+from suspension_ros.plant_run import FINISHED, Applied, Outputs, PassiveReference, PlantRun
+from suspension_sil.simulate import run, run_passive
 
 DT, SUBSTEPS = 1e-3, 3
 ROAD = np.array([[0.0, 0.0, 0.0, 0.0], [1e-3, 0.0, -1e-3, 2e-3], [2e-3, 1e-3, 0.0, 0.0], [0.0, 3e-3, 1e-3, 0.0]])
@@ -23,8 +26,8 @@ def config():
     return preset_config("paper")
 
 
-def _run(config, n=2, selector=True, **options):
-    sel = CommandSelector(["sliding"], "sliding", DT, config.shared["valve.max_flow"]) if selector else None
+def _run(config, n=2, **options):
+    sel = CommandSelector(["sliding"], "sliding", DT, config.shared["valve.max_flow"])
     return PlantRun(config, "sliding", SUBSTEPS, Lockstep(n, DT, sel, **options))
 
 
@@ -59,15 +62,6 @@ def test_each_tick_steps_with_its_commands_and_the_next_road_sample_then_the_run
     np.testing.assert_array_equal(run.plant.outputs, by_hand.outputs)
 
 
-def test_the_passive_twin_steps_with_closed_valves_once_the_clock_is_there(config):
-    run = _run(config, n=1, selector=False)
-    run.gate.road_sample(0, ROAD[0], 0.0)
-    run.gate.road_sample(1, ROAD[1], 0.0)
-    assert _events(run) == [Outputs(())]
-    run.gate.clock_at(1)
-    assert _events(run) == [Applied(CLOSED), Outputs(()), FINISHED]
-
-
 def test_a_long_wait_is_said_once_every_10_s_naming_the_nodes_waited_for(config):
     run = _run(config)
     run.gate.road_sample(0, ROAD[0], 0.0)
@@ -91,26 +85,40 @@ def test_an_input_silent_past_input_timeout_is_named(config):
     assert run.look(2.1, list) == ("road sample 1 (is road_generator running?)", None)
 
 
-def test_the_references_fault_ends_its_outputs_not_its_run_and_the_active_cars_fault_propagates():
+def _reference(config, reference_config, road):
+    """The heave, roll and pitch accelerations of ticks 1..n the recorder's reference gives on
+    `road` (stepped by `reference_config`, started where the run of `config` starts), and it."""
+    ref = PassiveReference(reference_config, config, "sliding", config.nodes["plant"]["substeps"], road.shape[0] - 1)
+    out = []
+    for k, heights in enumerate(road):
+        y = ref.road_sample(k, heights, DT)
+        out.append(None if y is None else y.copy())  # the plant's outputs array: the next step overwrites it
+    assert out[0] is not None
+    acc = [(y[m.Y_HEAVE_ACC], y[m.Y_ROLL_ACC], y[m.Y_PITCH_ACC]) for y in out[1:] if y is not None]
+    assert all(y is None for y in out[1 + len(acc):])       # nothing after its fault
+    return np.array(acc).reshape(-1, 3), ref
+
+
+def test_the_recorders_reference_gives_the_batch_twins_accelerations_tick_by_tick():
+    config = preset_config("paper")
+    road = scenario_road(config, 0.2)
+    active = run(config, "sliding", road[None])
+    passive, fault = run_passive(config, road[None], active.start)
+    acc, ref = _reference(config, config, road)
+    assert fault is None and ref.fault is None and acc.shape == (road.shape[0] - 1, 3)
+    t = passive.traces
+    np.testing.assert_allclose(acc, np.stack([t["heave_acc"][0], t["roll_acc"][0], t["pitch_acc"][0]], 1),
+                               rtol=1e-12, atol=1e-12)
+    assert ref.road_sample(1, road[1], DT) is None and ref.road_sample(road.shape[0], road[-1], DT) is None
+
+
+def test_the_references_fault_ends_its_outputs_as_the_batch_twins_does():
     from support import BUMP_ROAD, PASSIVE_ONLY
-    from suspension_config.scenario import scenario_road
-    from suspension_plant.plant import PlantFault
-    config = preset_config("paper", BUMP_ROAD + PASSIVE_ONLY)
+    config, stiff = preset_config("paper", BUMP_ROAD), preset_config("paper", BUMP_ROAD + PASSIVE_ONLY)
     road = scenario_road(config, 1.0)
-    n = road.shape[0] - 1
-    for reference in (True, False):
-        run = PlantRun(config, "sliding", config.nodes["plant"]["substeps"], Lockstep(n, DT, None), reference)
-        for k, heights in enumerate(road):
-            run.gate.road_sample(k, heights, 0.0)
-        run.gate.clock_at(n)
-        if not reference:
-            with pytest.raises(PlantFault, match="not finite"):
-                _events(run)
-            continue
-        events = _events(run)
-        lost = [i for i, e in enumerate(events) if isinstance(e, ReferenceLost)]
-        assert len(lost) == 1 and events[-1] == FINISHED and run.gate.k == n     # the run goes on to its end
-        assert run.fault["t"] == pytest.approx(0.839) and run.status(0.0)["plant_fault"] == run.fault
-        # tick 0's outputs and those of the 838 steps before the one that fails (to t = 0.839 s)
-        assert sum(isinstance(e, Outputs) for e in events[:lost[0]]) == round(0.839 / DT)
-        assert not any(isinstance(e, Outputs) for e in events[lost[0]:])         # and says nothing more
+    active = run(config, "sliding", road[None])
+    passive, fault = run_passive(stiff, road[None], active.start)
+    acc, ref = _reference(config, stiff, road)
+    assert ref.fault == fault and fault["t"] == pytest.approx(0.839)       # message and time
+    assert acc.shape[0] == passive.traces["heave_acc"].shape[1] == round(0.839 / DT) - 1
+    np.testing.assert_allclose(acc[:, 0], passive.traces["heave_acc"][0], rtol=1e-12, atol=1e-12)

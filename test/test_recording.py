@@ -26,19 +26,6 @@ def test_the_oldest_topic_is_acknowledged_every_n_ticks():
     assert acks.take() is None
 
 
-def test_a_topic_that_said_it_ends_is_no_longer_waited_for():
-    acks = Acknowledgements([ACTIVE, PASSIVE], every=1)
-    for k in range(4):
-        acks.recorded(PASSIVE, k)       # the passive twin faulted stepping to tick 4
-    for k in range(10):
-        acks.recorded(ACTIVE, k)
-    assert acks.take() == 3             # held back by the silent twin until it says so
-    assert acks.end(PASSIVE) is True and acks.end(PASSIVE) is False and acks.end("/nope") is False
-    assert acks.take() == 9
-    assert acks.recorded(PASSIVE, 12) is False and acks.tick() == 9   # a late message of it changes nothing
-    assert acks.recorded(ACTIVE, 10) is True and acks.take() == 10
-
-
 def test_live_comfort_at_the_end_equals_the_batch_comfort_indices():
     n, dt, warmup = 400, 1e-3, 0.1
     rng = np.random.default_rng(3)

@@ -293,7 +293,7 @@ def round_trip(recorded, tmp_path_factory, ros_domain):
     domain = ros_domain()
     # the player stands in for the road generator: same name, so the recorder takes its final status
     player = _replay(recorded["bag"], "--topics", T.ROAD, "--follow-clock", "--duration", repr(ROUND_TRIP),
-                     "--subscribers", "3", "--domain-id", str(domain), "--json",
+                     "--subscribers", "2", "--domain-id", str(domain), "--json",
                      "--ros-args", "-r", "__node:=road_generator")
     try:
         launch(plan, str(out), domain, composed=True, timeout=120)

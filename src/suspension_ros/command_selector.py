@@ -52,10 +52,6 @@ class TickCommands:
     refusals: tuple = ()
 
 
-#: the commands of a plant without controllers (the passive twin): valves closed
-CLOSED = TickCommands((0.0,) * N)
-
-
 class CommandSelector:
     """The commands of `sets` (names, the first is the set under test) for the plant.
 

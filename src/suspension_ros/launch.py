@@ -6,8 +6,8 @@ discovery on localhost in a domain of its own, a clean stop whatever happens.
 
 No process is left behind: on success, on Ctrl-C / SIGTERM and when a node dies, every child
 gets SIGINT (rclpy's clean shutdown), then SIGTERM, then SIGKILL; each child also has a parent
-death signal, so even a SIGKILLed launcher takes its nodes with it. A dead plant, passive plant,
-road generator or recorder fails the run with a message naming it (and the tail of its log);
+death signal, so even a SIGKILLed launcher takes its nodes with it. A dead plant, road generator
+or recorder (which also steps the passive reference) fails the run with a message naming it (and the tail of its log);
 a dead controller node is a fault the plant handles (held, then passive valve).
 
 The launcher is the graph's evidence of lost nodes: in lockstep no node decides by the wall clock
@@ -47,7 +47,7 @@ NODES = {"road_generator": ("suspension_ros.nodes.road_generator", "RoadGenerato
          "body_controller": ("suspension_ros.nodes.body_controller", "BodyController"),
          "strut_controller": ("suspension_ros.nodes.strut_controller", "StrutController"),
          "metrics": ("suspension_ros.nodes.metrics", "Metrics")}
-CRITICAL = ("/road_generator", "/plant", "/passive/plant", "/metrics")
+CRITICAL = ("/road_generator", "/plant", "/metrics")
 LOG_ARGS = ["--disable-external-lib-logs", "--disable-rosout-logs"]
 
 
@@ -132,7 +132,6 @@ def graph_plan(controller, duration, params_file, bag_path, realtime=False, comm
     swaps = ";".join(f"{float(t)!r}:{name}" for t, name in swap_at)
     add("plant", "/", "plant", [f"controller:={controller}", f"realtime:={'true' if realtime else 'false'}"]
         + ([f"swap_at:={_quote(swaps)}"] if swaps else []))
-    add("plant", T.PASSIVE_NS, "plant", [f"controller:={controller}", "passive:=true"])
     for name, ns in [(controller, "/")] + [(name, f"/{name}") for name in standby]:
         plan += set_specs(name, ns, common, extra)
     add("metrics", "/", "metrics", [f"out:={_quote(bag_path)}", f"controller:={controller}",

@@ -23,9 +23,6 @@ the latest commands; the gate counts each tick's lateness (jitter) and deadline 
 for nothing but the road; the run's end waits up to `command_timeout` [s] for the last commands.
 A corner whose latest command is older than `command_stale_time` is passive.
 
-Passive twin (no selector): valves closed, tick k steps once /clock has reached t_k+1 and road
-sample k+1 is there.
-
 The gate's answer for the current tick, `ready(now)`, is one of `Ready`, `Hold` (step without the
 commands of some corners: real time's tick 0 waited its timeout), `Waiting` (what it still waits
 for) or `Done` (the run is over).
@@ -35,10 +32,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .command_selector import CLOSED
-
 #: what a tick waits for from the graph's other nodes: silent for `input_timeout` (if set), the run fails
-INPUTS = ("road", "clock", "recorder")
+INPUTS = ("road", "recorder")
 
 
 @dataclass(frozen=True)
@@ -56,7 +51,7 @@ class Hold:
 
 @dataclass(frozen=True)
 class Waiting:
-    """The tick waits: `on` names what for, in order, among road, clock, recorder, commands
+    """The tick waits: `on` names what for, in order, among road, recorder, commands
     (those of `corners`, (set index, corner index) pairs), standby and wall clock."""
 
     on: tuple
@@ -70,13 +65,13 @@ class Done:
 
 class Lockstep:
     """The tick gate of a run of n ticks of dt [s]. selector: the CommandSelector of the graph's
-    controller sets (None: the passive twin, which follows /clock); schedule: [(tick, set name)]
+    controller sets; schedule: [(tick, set name)]
     of scheduled swaps (`command_selector.swap_ticks`); recorder_lag: ticks the recorder may lag
     behind (None or 0: not waited for); now: steady time [s] the inputs' silence counts from. The
     timeouts [s] are attributes the node keeps current (startup_timeout and command_timeout count
     in real time only, input_timeout when above 0)."""
 
-    def __init__(self, n, dt, selector=None, schedule=(), realtime=False, recorder_lag=None,
+    def __init__(self, n, dt, selector, schedule=(), realtime=False, recorder_lag=None,
                  startup_timeout=30.0, command_timeout=0.5, input_timeout=0.0, now=0.0):
         self.n, self.dt, self.selector = n, dt, selector
         self.schedule = list(schedule)
@@ -87,7 +82,6 @@ class Lockstep:
         self.started = False
         self.road = {}
         self.acked = -1
-        self.clock = -1
         self.timed_out = False  # real time's tick 0 has waited its timeout: it no longer waits for commands
         self.wait_since = self.input_since = now
         self.wall_start = self.wall_end = None
@@ -104,9 +98,6 @@ class Lockstep:
     def recorder_ack(self, k, now):
         self.acked = max(self.acked, k)
         self.input_since = now
-
-    def clock_at(self, k):
-        self.clock = max(self.clock, k)
 
     def command(self, j, i, k, flow, now):
         """Valve command `flow` of corner i of set j stamped tick k, received at `now`."""
@@ -130,9 +121,6 @@ class Lockstep:
         if k >= self.n:
             return self._end(now)
         on = [] if k + 1 in self.road else ["road"]
-        if sel is None:
-            on += ["clock"] if self.clock < k + 1 else []
-            return Waiting(tuple(on)) if on else Ready()
         if self.recorder_lag and self.acked < k - self.recorder_lag:
             on.append("recorder")
         missing = tuple(sel.missing_corners(k)) if not self.realtime or k == 0 else ()
@@ -148,22 +136,20 @@ class Lockstep:
         return Hold(missing) if missing else Ready()
 
     def _end(self, now):
-        on, missing = [], ()
-        if self.selector is not None:
-            missing = tuple(self.selector.missing_corners(self.k))
-            # real time waits for the last commands up to command_timeout, as the timer would
-            if self.realtime and now - self.wait_since >= self.command_timeout:
-                missing = ()
-            if missing:
-                on.append("commands")
-            if self.recorder_lag and self.acked < self.n:
-                on.append("recorder")
+        on, missing = [], tuple(self.selector.missing_corners(self.k))
+        # real time waits for the last commands up to command_timeout, as the timer would
+        if self.realtime and now - self.wait_since >= self.command_timeout:
+            missing = ()
+        if missing:
+            on.append("commands")
+        if self.recorder_lag and self.acked < self.n:
+            on.append("recorder")
         return Waiting(tuple(on), missing) if on else Done()
 
     def expire(self, now):
         """Real time: past `startup_timeout` at tick 0 (at steady time `now`; the node asks
         periodically) the tick no longer waits for commands. Lockstep never gives up on a node."""
-        if self.realtime and self.started and self.selector is not None and now - self.wait_since > self.timeout:
+        if self.realtime and self.started and now - self.wait_since > self.timeout:
             self.timed_out = True
 
     @property
@@ -208,7 +194,7 @@ class Lockstep:
             self.paced += 1
             if late > self.dt:
                 self.deadline_misses += 1
-        commands = CLOSED if self.selector is None else self.selector.apply(self.k, now)
+        commands = self.selector.apply(self.k, now)
         return commands, self.road[self.k + 1]
 
     def stepped(self, now):
@@ -226,7 +212,7 @@ class Lockstep:
         # pending before the tick's outputs go out: lockstep then waits for the new set's commands
         # of it, and the swap is checked when they are applied
         refused = []
-        while self.selector is not None and self.schedule and self.schedule[0][0] <= self.k:
+        while self.schedule and self.schedule[0][0] <= self.k:
             refusal = self.selector.swap(self.schedule.pop(0)[1], self.k, scheduled=True)
             refused += [refusal] if refusal else []
         return tuple(refused)

@@ -169,6 +169,7 @@ class GraphBehaviour:
                     config = load_config(preset, files, sets, rest_check=self.USES_REST)
             except ConfigError as exc:
                 raise SystemExit(f"{self.get_fully_qualified_name()}: configuration error: {exc}") from None
+        self.config_layers = (preset, files, sets)  # what `load_config` made `config` of
         return config
 
     def section_values(self, section, values):

@@ -41,14 +41,6 @@ class Applied:
 
 
 @dataclass(frozen=True)
-class ReferenceLost:
-    """The passive twin reached an impossible state: fault {"message", "t"}; it steps and
-    publishes no more, the run goes on (the comparisons end at t)."""
-
-    fault: dict
-
-
-@dataclass(frozen=True)
 class Finished:
     """Tick n is stepped and nothing more is waited for."""
 
@@ -58,22 +50,18 @@ FINISHED = Finished()
 
 class PlantRun:
     """The run of the car of `config` from the closed-loop equilibrium of `controller` on road
-    sample 0 (the passive twin too: it must start where the active car starts), `substeps` RK4
-    substeps a tick, gated by `gate` (a `Lockstep`). reference: the passive twin, whose PlantFault
-    ends the comparison, not the run."""
+    sample 0, `substeps` RK4 substeps a tick, gated by `gate` (a `Lockstep`)."""
 
-    def __init__(self, config, controller, substeps, gate, reference=False):
+    def __init__(self, config, controller, substeps, gate):
         self.config, self.controller, self.substeps, self.gate = config, controller, substeps, gate
-        self.reference = reference
         self.plant = None  # until road sample 0
-        self.fault = None  # the reference's impossible state: {"message", "t"}
         self._said = None  # (tick, multiple of WAIT_SAY_S) of the last wait said
 
     def ticks(self, now):
         """What happens from here, in order, until the gate waits: Outputs (tick 0's once road
-        sample 0 is there, then each stepped tick's), Applied before each step, Finished at the end;
-        the reference's ReferenceLost once, after which it has no outputs. now(): the steady time
-        [s] (it moves on while the car steps). The active car's PlantFault propagates."""
+        sample 0 is there, then each stepped tick's), Applied before each step, Finished at the end.
+        now(): the steady time [s] (it moves on while the car steps). The car's PlantFault
+        propagates."""
         gate = self.gate
         while True:
             t = now()
@@ -92,17 +80,8 @@ class PlantRun:
             else:
                 commands, road = gate.take(t)
                 yield Applied(commands)
-                if self.fault is None:
-                    try:
-                        self.plant.step(np.array([commands.u]), road[None])
-                    except PlantFault as exc:
-                        if not self.reference:
-                            raise
-                        self.fault = {"message": str(exc).partition(": ")[2], "t": exc.time}  # not "scenario 0: "
-                        yield ReferenceLost(self.fault)
-                refusals = gate.stepped(now())  # the reference has no selector, so never a refusal to lose
-                if self.fault is None:
-                    yield Outputs(refusals)
+                self.plant.step(np.array([commands.u]), road[None])
+                yield Outputs(gate.stepped(now()))
 
     def look(self, now, nodes_of):
         """The steady timer's look at the current tick at `now`: (the input silent past
@@ -134,9 +113,7 @@ class PlantRun:
             values.update(liftoff_time_s=c[0].tolist(), bump_stop_time_s=c[1].tolist(),
                           valve_saturated_ticks=[int(v) for v in c[2]], cavitation_time_s=c[3].tolist(),
                           static_force=self.plant.static_force[0].tolist())
-        if self.fault is not None:
-            values.update(plant_fault=self.fault)
-        values.update({} if selector is None else selector.status(), **gate.timing(now))
+        values.update(selector.status(), **gate.timing(now))
         return values
 
 
@@ -146,7 +123,6 @@ def run_parameters(controllers):
     return (
         Param("controller", STR, "sliding", "", "controller whose closed-loop equilibrium is the initial state",
               choices=controllers),
-        Param("passive", BOOL, False, "", "passive twin: valves closed, follows /clock, publishes body/accel"),
         Param("realtime", BOOL, False, "", "pace to wall time instead of lockstep"),
         Param("command_timeout", FLOAT, 0.5, "s", "real time: wall time the end of the run waits for the "
               "last commands (lockstep waits for a live node however long it takes)", min=1e-3, max=60.0,
@@ -172,3 +148,40 @@ def run_parameters(controllers):
         Param("faults", STR, "", "", "injected faults of received valve commands, ';'-separated specs "
               "(suspension_ros.fault_injection)"),
     )
+
+
+class PassiveReference:
+    """The passive reference the recorder steps tick by tick (plain Python): the car of `config`
+    with its valves closed (u = 0), from the closed-loop equilibrium of `controller` on road sample
+    0 under the run's configuration `start_config` (where the active car starts; `simulate.run_passive`
+    starts the batch twin from the active run's start too), `substeps` RK4 substeps a tick, ticks
+    0..n. Its PlantFault is the reference's end, not the run's: `fault` {"message", "t"} and no more
+    outputs."""
+
+    def __init__(self, config, start_config, controller, substeps, n):
+        self.config, self.start_config, self.controller, self.substeps, self.n = \
+            config, start_config, controller, substeps, n
+        self.plant = None  # until road sample 0
+        self.k = -1  # the last tick whose outputs were given
+        self.fault = None
+        self._closed = np.zeros((1, 4))
+
+    def road_sample(self, k, heights, dt):
+        """The outputs (N_OUT,) of tick k from road sample k [m] (4,): tick 0's at the initial
+        state, tick k's after the step from k-1 with closed valves; None for a sample past n or not
+        the next (the reliable road comes in order, once), or once the reference faulted (the
+        first time, `fault` says so)."""
+        if self.fault is not None or k != self.k + 1 or k > self.n:
+            return None
+        road = np.asarray(heights, dtype=float)[None]
+        if self.plant is None:
+            x0, f0, _ = closed_loop_equilibrium(self.start_config, self.controller, road[0])
+            self.plant = Plant(P.pack(self.config.shared), x0, f0, road, dt, self.substeps)
+        else:
+            try:
+                self.plant.step(self._closed, road)
+            except PlantFault as exc:
+                self.fault = {"message": str(exc).partition(": ")[2], "t": exc.time}  # not "scenario 0: "
+                return None
+        self.k = k
+        return self.plant.outputs[0]

@@ -2,9 +2,9 @@
 
 Flow control (lockstep, `Acknowledgements`): /metrics/ack (std_msgs/Header) carries the stamp of
 the last tick that has been recorded on every plant and road topic; the plant does not run more
-than `recorder_lag` ticks ahead of it, so no queue overflows and nothing is dropped. A passive
-twin that reached an impossible state (its status's `plant_fault`) publishes no more: its topic is
-no longer waited for from that status on, never on a timeout.
+than `recorder_lag` ticks ahead of it, so no queue overflows and nothing is dropped. The passive
+reference's /passive/body/accel is not acknowledged apart: the recorder steps it on each road
+sample and writes it before that sample is acknowledged (none after its fault).
 
 Live metrics (`LiveComfort`): Jc and Ja so far from /body/accel and /passive/body/accel.
 
@@ -22,14 +22,11 @@ import math
 
 import numpy as np
 
-from . import topics as T
-
 
 def acknowledged_topics(table):
-    """The per-tick topics whose progress the recorder acknowledges: those of the plants and the
+    """The per-tick topics whose progress the recorder acknowledges: those of the plant and the
     road, which lockstep paces (the controllers' follow from them)."""
-    return [t.name for t in table if t.per_tick and t.publisher in ("/plant", f"{T.PASSIVE_NS}/plant",
-                                                                     "/road_generator")]
+    return [t.name for t in table if t.per_tick and t.publisher in ("/plant", "/road_generator")]
 
 
 class Acknowledgements:
@@ -40,20 +37,10 @@ class Acknowledgements:
         self.last = dict.fromkeys(topics, -1)
         self.every = every
         self.sent = -1
-        self.ended = set()  # topics whose publisher said it sends no more
 
     def tick(self):
-        """The last tick recorded on every topic still sending (-1: none yet)."""
-        waited = [k for topic, k in self.last.items() if topic not in self.ended]
-        return min(waited) if waited else -1
-
-    def end(self, topic):
-        """`topic`'s publisher said it sends no more (the passive twin's PlantFault): it is no
-        longer waited for. True the first time (an acknowledgement may be due now)."""
-        if topic not in self.last or topic in self.ended:
-            return False
-        self.ended.add(topic)
-        return True
+        """The last tick recorded on every topic (-1: none yet)."""
+        return min(self.last.values()) if self.last else -1
 
     def recorded(self, topic, k):
         """Tick k of `topic` is in the bag; True if an acknowledgement is due now."""

@@ -41,7 +41,7 @@ COMFORT = "/metrics/comfort"
 CONTROLLER_SWAP = "/controller_swap"
 LOST_NODES = "/lost_nodes"
 PASSIVE_NS = "/passive"
-# relative names: resolved in the node's namespace ("/" for the active plant, "/passive" for the twin,
+# relative names: resolved in the node's namespace ("/" for the plant, "/passive" for the reference,
 # "/<corner>" for a strut node)
 BODY_ODOM = "body/odom"
 BODY_ACCEL = "body/accel"
@@ -137,7 +137,7 @@ def node_keys(controller_has_body=True, standby=()):
     """Fully qualified names of the nodes of a graph (the `graph` parameter every node gets).
     `standby`: (set name, has body law) of each hot-standby controller set, whose nodes live under
     /<set> (/<set>/body_controller, /<set>/<c>/strut_controller); the set under test is in /."""
-    nodes = ["/road_generator", "/plant", f"{PASSIVE_NS}/plant"]
+    nodes = ["/road_generator", "/plant"]
     for prefix, body in [("", controller_has_body)] + [(f"/{name}", b) for name, b in standby]:
         nodes += set_node_names(prefix, body)
     nodes.append("/metrics")
@@ -183,14 +183,11 @@ def topics(graph=None):
     graph = list(graph or node_keys())
     sets = controller_sets(graph)
     bodies = [f"{p}/body_controller" for p, body in sets if body]
-    passive = f"{PASSIVE_NS}/plant" in graph
     rec = ["/metrics"] if "/metrics" in graph else []
     table = [
-        Topic(CLOCK, "rosgraph_msgs/msg/Clock", "/plant",
-              tuple(["/road_generator"] + ([f"{PASSIVE_NS}/plant"] if passive else []) + rec),
-              "1 per tick", "s (sim time)"),
-        Topic(ROAD, "sensor_msgs/msg/JointState", "/road_generator",
-              tuple(["/plant"] + ([f"{PASSIVE_NS}/plant"] if passive else []) + rec), "1 per tick",
+        Topic(CLOCK, "rosgraph_msgs/msg/Clock", "/plant", tuple(["/road_generator"] + rec), "1 per tick",
+              "s (sim time)"),
+        Topic(ROAD, "sensor_msgs/msg/JointState", "/road_generator", tuple(["/plant"] + rec), "1 per tick",
               "name [fr, fl, rl, rr], position z_r [m] up, at the stamp's tick"),
         Topic("/body/odom", "nav_msgs/msg/Odometry", "/plant", tuple(bodies + rec),
               "1 per tick", "pose.position.z z_s [m]; orientation q(roll theta, pitch -phi) ; "
@@ -218,10 +215,10 @@ def topics(graph=None):
                                f"{prefix}/{c}/strut_controller", tuple(["/plant"] + rec), "1 per tick",
                                "name [valve]; velocity [u commanded m^3/s]"
                                + ("; hot standby: applied only while its set is selected" if prefix else "")))
-    if passive:
-        table.append(Topic(absolute(PASSIVE_NS, BODY_ACCEL), "geometry_msgs/msg/AccelStamped",
-                           f"{PASSIVE_NS}/plant", tuple(rec), "1 per tick",
-                           "as /body/accel, passive twin (u = 0)"))
+    if rec:  # the recorder steps the passive reference from /road (`plant_run.PassiveReference`)
+        table.append(Topic(absolute(PASSIVE_NS, BODY_ACCEL), "geometry_msgs/msg/AccelStamped", "/metrics", (),
+                           "1 per tick", "as /body/accel, passive reference (u = 0), stepped by the recorder; "
+                           "none after its fault"))
     table.append(Topic(DIAGNOSTICS, "diagnostic_msgs/msg/DiagnosticArray", "every node", tuple(rec),
                        "1 Hz + start + final + each fault change", "KeyValue strings (JSON)", per_tick=False))
     # every graph: a set may join while it runs (`runtime_sets`)

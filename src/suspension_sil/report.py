@@ -16,6 +16,7 @@ from suspension_ros import topics as T
 from .plots import BODY_ACC, RunTraces, run_figure
 
 PASSIVE_ACCEL = T.absolute(T.PASSIVE_NS, T.BODY_ACCEL)
+#: the passive twin process of bags recorded before the recorder stepped the reference itself
 PASSIVE_PLANT = f"{T.PASSIVE_NS}/plant"
 
 
@@ -95,9 +96,11 @@ def build_report(bag, config, controller, mode, nodes, duration):
                    np.array(plant["bump_stop_time_s"]), np.array(plant["valve_saturated_ticks"], dtype=np.int64),
                    # a run recorded before the cavitation model finished only if it never cavitated
                    np.array(plant.get("cavitation_time_s", [0.0] * 4)))
-    # a passive twin that reached an impossible state said so in its status and published nothing
-    # after: its ticks before the fault time are the reference, as `simulate.run_passive` keeps them
-    reference_fault = statuses.get(PASSIVE_PLANT, {}).get("values", {}).get("plant_fault")
+    # a passive reference that reached an impossible state is said in the recorder's status (in an
+    # older bag, the twin process's `plant_fault`) and has no accel after: its ticks before the
+    # fault time are the reference, as `simulate.run_passive` keeps them
+    reference_fault = statuses.get("/metrics", {}).get("values", {}).get("reference_fault") or \
+        statuses.get(PASSIVE_PLANT, {}).get("values", {}).get("plant_fault")
     ticks = n if reference_fault is None else int(round(reference_fault["t"] / dt)) - 1
     pa = _finite(tr, "passive_acc", PASSIVE_ACCEL, dt, ticks)
     zeros = np.zeros((ticks, 4))
@@ -124,7 +127,7 @@ def build_report(bag, config, controller, mode, nodes, duration):
                 unknown.add(topic)
     diag_own = (statuses.get("/metrics", {}).get("values", {}).get("published") or {}).get(T.DIAGNOSTICS, 0)
     expected[T.DIAGNOSTICS] = expected.get(T.DIAGNOSTICS, 0) + diag_own
-    for topic in (T.RECORDER_ACK, T.COMFORT):
+    for topic in (T.RECORDER_ACK, T.COMFORT, PASSIVE_ACCEL):
         if topic in own:
             expected[topic] = own[topic]
     topics = {name: {"type": t["type"], "expected": None if name in unknown else expected.get(name),

@@ -14,6 +14,15 @@ closes the bag and exits 0 once the final status and messages of every node not 
 launcher's /lost_nodes) are in, or, as a last resort, `finish_timeout` after the active plant
 finished (`suspension_ros.recording` decides each).
 
+Passive reference (`plant_run.PassiveReference`): the recorder steps the passive car (valves
+closed, from the closed-loop equilibrium of `controller` on road sample 0, where the active car
+starts) on each road sample as it records it, and writes and publishes its /passive/body/accel
+(the bytes, stamp and log time the plant's own accel has) before that sample is acknowledged, so
+lockstep's flow control covers it. Its PlantFault is the reference's end, not the run's: no more
+/passive/body/accel, and the status says `reference_fault` {message, t} (level warning), which
+the report reads. `reference`: settings of the configuration for the reference alone (what-if
+physics, and the test of that fault).
+
 Live view: with `live` = [HOST:]PORT every recorded message, and the live comfort indices, are
 also served over the Foxglove WebSocket protocol (`suspension_ros.live_view`); a slow viewer loses
 messages there, never in the bag.
@@ -22,32 +31,39 @@ messages there, never in the bag.
 import json
 import sys
 import time
+import warnings
 
 from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import AccelStamped
 from rclpy.serialization import deserialize_message
 from std_msgs.msg import Header
 
 from suspension_bag import BagWriter, message_class
+from suspension_config.loader import ConfigError, ConfigWarning, load_config
 from suspension_params import FLOAT, INT, STR, Param
 from suspension_ros import topics as T
 from suspension_ros.cdr import serialize
 from suspension_ros.live_view import LiveView
 from suspension_ros.node_base import GraphNode, main_for
+from suspension_ros.plant_run import PassiveReference
 from suspension_ros.recording import Acknowledgements, LiveComfort, RunEnd, acknowledged_topics, run_metadata
 from suspension_ros.tick_cdr import TickCdr
 
 #: how often [s] the recorder looks for controller sets that joined the running graph
 SET_SCAN_S = 0.5
-PASSIVE_PLANT, PASSIVE_ACCEL = f"{T.PASSIVE_NS}/plant", T.absolute(T.PASSIVE_NS, T.BODY_ACCEL)
+PASSIVE_ACCEL = T.absolute(T.PASSIVE_NS, T.BODY_ACCEL)
 JOINT_STATE = "sensor_msgs/msg/JointState"
 
 
 class Metrics(GraphNode):
     SECTION = "metrics"
-    USES_REST = False  # it records and scores what the plants send
+    USES_REST = True  # it steps the passive reference from the active car's rest state
     LOCAL = (
         Param("out", STR, "run.mcap", "", "path of the MCAP bag to write"),
-        Param("controller", STR, "sliding", "", "controller under test (metadata)"),
+        Param("controller", STR, "sliding", "", "controller under test (metadata), whose closed-loop "
+              "equilibrium on road sample 0 the passive reference starts from"),
+        Param("reference", STR, "", "", "';'-separated KEY=VALUE settings of the configuration (as --set takes "
+              "them) for the passive reference alone, e.g. another bump stop ('': the run's configuration)"),
         Param("command_line", STR, "", "", "command line of the run (metadata)"),
         Param("mode", STR, "lockstep", "", "timing mode (metadata)", choices=("lockstep", "realtime")),
         Param("faults", STR, "", "", "the run's injected faults, ';'-separated specs (metadata: regress applies "
@@ -72,7 +88,13 @@ class Metrics(GraphNode):
         table = T.topics(self.graph)
         self.view = LiveView(self.param("live"), [(t.name, t.type) for t in table]) if self.param("live") else None
         self.acks = Acknowledgements(acknowledged_topics(table), self.param("ack_every"))
-        self.read_accel = TickCdr(self.dt_ns).reader("accel")
+        self.cdr = TickCdr(self.dt_ns)
+        self.read_accel, self.read_road = self.cdr.reader("accel"), self.cdr.reader("road")
+        self.reference = PassiveReference(self._reference_config(), self.config, self.param("controller"),
+                                          self.config.nodes["plant"]["substeps"], n)
+        if self.param("reference"):
+            self.bag.update_metadata({"reference": self.param("reference")})
+        self.passive_pub = self.create_publisher(AccelStamped, PASSIVE_ACCEL, T.tick_qos())
         self.comfort = LiveComfort("/body/accel", PASSIVE_ACCEL, n, self.dt,
                                    self.config.nodes["metrics"]["warmup"])
         self.end = RunEnd([g for g in self.graph if g != "/metrics"])
@@ -90,6 +112,19 @@ class Metrics(GraphNode):
         self.create_timer(self.param("flush_period"), self.bag.flush, clock=self.steady)
         self.create_timer(0.02, self.on_timer, clock=self.steady)
         self._live_timer = self.create_timer(1.0 / self.param("live_rate_hz"), self.publish_live, clock=self.steady)
+
+    def _reference_config(self):
+        """The configuration of the passive reference: the run's, with `reference`'s settings."""
+        sets = [s.strip() for s in self.param("reference").split(";") if s.strip()]
+        if not sets:
+            return self.config
+        preset, files, run_sets = self.config_layers
+        try:
+            with warnings.catch_warnings():  # the run's own warnings were said by the launcher
+                warnings.simplefilter("ignore", ConfigWarning)
+                return load_config(preset, files, list(run_sets) + sets, rest_check=False)
+        except ConfigError as exc:
+            raise SystemExit(f"{self.get_fully_qualified_name()}: parameter reference: {exc}") from None
 
     def _record(self, name, type_name, per_tick, subscribe=True):
         qos = T.tick_qos() if per_tick else T.status_qos()
@@ -120,8 +155,8 @@ class Metrics(GraphNode):
 
     # ---------------------------------------------------------------- recording
     def _recorder(self, topic):
-        write, acked, accel, diag = self.bag.write, topic in self.acks.last, topic in self.comfort.acc, \
-            topic == T.DIAGNOSTICS
+        write, acked, accel, diag, road = self.bag.write, topic in self.acks.last, topic in self.comfort.acc, \
+            topic == T.DIAGNOSTICS, topic == T.ROAD
         offer = self.view.offer if self.view else None
         now, clock, sim_log, raw_stamp_ns, dt_ns = time.time_ns, topic == T.CLOCK, self.sim_log, T.raw_stamp_ns, \
             self.dt_ns
@@ -144,6 +179,8 @@ class Metrics(GraphNode):
                 offer(topic, data, t)
             if acked:
                 k = (stamp + dt_ns // 2) // dt_ns
+                if road:  # the reference's tick is in the bag before the road sample is acknowledged
+                    self.step_reference(data)
                 if self.acks.recorded(topic, k):
                     self.send_ack()
                 if accel:
@@ -152,11 +189,24 @@ class Metrics(GraphNode):
                 for st in deserialize_message(data, DiagnosticArray).status:
                     status = T.diagnostic_status(st)
                     self.end.status(st.name, status, time.monotonic())
-                    # the evidence that the passive twin sends no more: lockstep stops waiting for it
-                    if st.name == PASSIVE_PLANT and "plant_fault" in status[2] and self.acks.end(PASSIVE_ACCEL):
-                        self.send_ack()
 
         return callback
+
+    def step_reference(self, data):
+        """The passive reference's tick of road sample `data` (CDR): its accel recorded, published
+        and scored; its fault said once."""
+        k, heights = self.read_road(data)
+        reference, faulted = self.reference, self.reference.fault is not None
+        y = reference.road_sample(k, heights, self.dt)
+        if y is not None:
+            accel = self.cdr.accel(y, k)
+            self._send_own(self.passive_pub, PASSIVE_ACCEL, accel)
+            self.comfort.add(PASSIVE_ACCEL, k, self.read_accel(accel)[1])
+        elif reference.fault is not None and not faulted:
+            self.get_logger().error(f"{self.get_fully_qualified_name()}: the passive reference: "
+                                    f"{reference.fault['message']}; it ends at "
+                                    f"t = {reference.fault['t']:.4f} s, the active run goes on (comparisons end there)")
+            self.publish_diagnostics()
 
     def send_ack(self):
         k = self.acks.take()
@@ -166,11 +216,13 @@ class Metrics(GraphNode):
             self._publish_own(self.ack_pub, T.RECORDER_ACK, ack)
 
     def _publish_own(self, pub, topic, msg):
-        data = serialize(msg)  # the bytes DDS sends, for the bag as for the wire
+        self._send_own(pub, topic, serialize(msg))  # the bytes DDS sends, for the bag as for the wire
+
+    def _send_own(self, pub, topic, data):
         self.send(pub, topic, data)
         if not self.closed:
             now = time.time_ns()
-            t = T.raw_stamp_ns(data) if self.sim_log else now  # ack and comfort carry the tick's stamp
+            t = T.raw_stamp_ns(data) if self.sim_log else now  # each carries the tick's stamp
             self.bag.write(topic, data, t, now)
             if self.view:
                 self.view.offer(topic, data, t)
@@ -230,7 +282,12 @@ class Metrics(GraphNode):
             self.view.close()
 
     def status(self):
-        return 0, "closed" if self.closed else "recording", {"recorded": self.bag.counts, "ack": self.acks.sent}
+        message, values = "closed" if self.closed else "recording", {"recorded": self.bag.counts, "ack": self.acks.sent}
+        fault = self.reference.fault
+        if fault is None:
+            return 0, message, values
+        return 1, f"{message}; the passive reference ended at t = {fault['t']:.4f} s: {fault['message']}", \
+            dict(values, reference_fault=fault)
 
 
 def main(args=None):

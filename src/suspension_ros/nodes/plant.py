@@ -7,11 +7,7 @@ the commands the selector applies (`suspension_ros.command_selector`). A swap go
 /controller_swap stamped with the first tick of the new set, each fault change on /diagnostics.
 The controller sets are those of the `graph` parameter and those that join while it runs
 (`discover_sets`); a node lost (/lost_nodes, from the launcher) is no longer waited for.
-Passive twin (`passive: true`, namespace /passive): valves closed, the same initial state (the
-closed-loop equilibrium of `controller` on road sample 0), follows /clock, publishes body/accel.
-Its PlantFault is the reference's end, not the run's: it says so on /diagnostics (`plant_fault`
-{message, t}, level error; the recorder stops waiting for its body/accel on that evidence),
-publishes no more outputs and follows /clock to the end of the run.
+The passive reference is not a plant process: the recorder steps it (`plant_run.PassiveReference`).
 """
 
 import sys
@@ -32,7 +28,7 @@ from suspension_ros.command_selector import CommandSelector, parse_swaps, swap_t
 from suspension_ros.fault_injection import FaultSpecError, parse_faults, received
 from suspension_ros.lockstep import Lockstep
 from suspension_ros.node_base import GraphNode, main_for
-from suspension_ros.plant_run import LIVE, Applied, Finished, PlantRun, ReferenceLost, run_parameters
+from suspension_ros.plant_run import LIVE, Applied, Finished, PlantRun, run_parameters
 from suspension_ros.tick_cdr import TickCdr
 
 #: how often [s] the plant looks for controller sets that joined the running graph
@@ -42,44 +38,37 @@ SET_SCAN_S = 0.5
 
 class PlantNode(GraphNode):
     SECTION = "plant"
-    selector = None  # the passive twin has none
 
     def extra_parameters(self, config):
         return run_parameters(registry.names())
 
     def __init__(self, args=None, cli_args=None):
         super().__init__("plant", args, cli_args)
-        self.is_passive, realtime = self.param("passive"), self.param("realtime") and not self.param("passive")
+        realtime = self.param("realtime")
         rate, qos = self.config.shared["control_rate_hz"], T.tick_qos()
         n, self.msgs = int(round(self.param("duration") * rate)), T.Messages(T.period_ns(rate))
         self.cdr = TickCdr(self.msgs.dt_ns)  # the per-tick messages, as bytes
         self.read_road, self.read_command = self.cdr.reader("road"), self.cdr.reader("valve_command")
         self.corner_of = {}  # node fqn -> (set index, corner index) of the valve command it publishes
         self.accel_pub = self.graph_publisher(AccelStamped, T.BODY_ACCEL, qos)
-        schedule, recorder_lag = (), None
-        if self.is_passive:
-            read_clock = self.cdr.reader("clock")
-            self.create_subscription(Clock, T.CLOCK, lambda data: self.on_clock(read_clock(data)), T.clock_qos(),
-                                     raw=True)
-        else:
-            self.clock_pub = self.graph_publisher(Clock, T.CLOCK, T.clock_qos())
-            self.odom_pub = self.graph_publisher(Odometry, T.BODY_ODOM, qos)
-            self.strut_pubs = [self.graph_publisher(JointState, f"{c}/{T.STRUT_STATE}", qos) for c in CORNERS]
-            self.corners_pub = self.graph_publisher(JointState, T.PLANT_CORNERS, qos)
-            schedule = self._command_inputs(n, 1.0 / rate, realtime)
-            self.swap_pub = self.graph_publisher(DiagnosticArray, T.CONTROLLER_SWAP, T.status_qos())
-            self.create_timer(SET_SCAN_S, self.discover_sets, clock=self.steady)
-            if "/metrics" in self.graph and not realtime and self.param("recorder_lag") > 0:
-                recorder_lag = self.param("recorder_lag")
-                self.create_subscription(Header, T.RECORDER_ACK, self.on_ack, T.status_qos())
+        recorder_lag = None
+        self.clock_pub = self.graph_publisher(Clock, T.CLOCK, T.clock_qos())
+        self.odom_pub = self.graph_publisher(Odometry, T.BODY_ODOM, qos)
+        self.strut_pubs = [self.graph_publisher(JointState, f"{c}/{T.STRUT_STATE}", qos) for c in CORNERS]
+        self.corners_pub = self.graph_publisher(JointState, T.PLANT_CORNERS, qos)
+        schedule = self._command_inputs(n, 1.0 / rate, realtime)
+        self.swap_pub = self.graph_publisher(DiagnosticArray, T.CONTROLLER_SWAP, T.status_qos())
+        self.create_timer(SET_SCAN_S, self.discover_sets, clock=self.steady)
+        if "/metrics" in self.graph and not realtime and self.param("recorder_lag") > 0:
+            recorder_lag = self.param("recorder_lag")
+            self.create_subscription(Header, T.RECORDER_ACK, self.on_ack, T.status_qos())
         self.create_subscription(JointState, T.ROAD, lambda data: self.on_road(*self.read_road(data)), qos, raw=True)
         self.lost = []  # "node: reason" of each lost node the plant heard of
         self.gate = Lockstep(n, 1.0 / rate, self.selector, schedule, realtime, recorder_lag,
                              startup_timeout=self.param("startup_timeout"),
                              command_timeout=self.param("command_timeout"),
                              input_timeout=self.param("input_timeout"), now=time.monotonic())
-        self.run = PlantRun(self.config, self.param("controller"), self.config.nodes["plant"]["substeps"], self.gate,
-                            reference=self.is_passive)
+        self.run = PlantRun(self.config, self.param("controller"), self.config.nodes["plant"]["substeps"], self.gate)
         self._paced = None  # real time: the timer that steps the ticks after tick 0
         self.open_when_discovered(self._discovered, 0.005)
         self.create_timer(0.005, self.on_timer, clock=self.steady)
@@ -155,10 +144,6 @@ class PlantNode(GraphNode):
         self.gate.recorder_ack(T.stamp_tick(msg.stamp, self.msgs.dt_ns), time.monotonic())
         self.advance()
 
-    def on_clock(self, k):
-        self.gate.clock_at(k)
-        self.advance()
-
     def _discovered(self):
         self.gate.heard(time.monotonic())  # the inputs' silence counts from here, not from start
         self.advance()
@@ -193,10 +178,6 @@ class PlantNode(GraphNode):
                     self.finish()
                 elif isinstance(event, Applied):
                     self._say(event.commands)
-                elif isinstance(event, ReferenceLost):
-                    self.get_logger().error(f"{self.get_fully_qualified_name()}: {event.fault['message']}; the passive "
-                                            "twin publishes no more, the active run goes on (comparisons end here)")
-                    self.publish_diagnostics()
                 else:
                     self._say_refusals(event.refusals)
                     self.publish_outputs()
@@ -228,19 +209,17 @@ class PlantNode(GraphNode):
     def publish_outputs(self):
         y, k, msgs = self.run.plant.outputs[0], self.gate.k, self.cdr
         # the body controller's inputs first: its chain to the struts is the longest of the tick
-        if not self.is_passive:
-            self.send(*self.odom_pub, msgs.odometry(y, k))
+        self.send(*self.odom_pub, msgs.odometry(y, k))
         self.send(*self.accel_pub, msgs.accel(y, k))
-        if not self.is_passive:
-            for i, pub in enumerate(self.strut_pubs):
-                self.send(*pub, msgs.strut_state(y, i, k))
-            self.send(*self.corners_pub, msgs.plant_corners(y, k))
-            self.send(*self.clock_pub, msgs.clock(k))
+        for i, pub in enumerate(self.strut_pubs):
+            self.send(*pub, msgs.strut_state(y, i, k))
+        self.send(*self.corners_pub, msgs.plant_corners(y, k))
+        self.send(*self.clock_pub, msgs.clock(k))
 
     # ---------------------------------------------------------------- run-time parameters and status
     def check_parameter_change(self, changes):
         name = changes.get("controller_set")
-        if name is None or self.selector is None:
+        if name is None:
             return None
         return self.selector.refusal(name or self.selector.sets[0], self.gate.k, time.monotonic())
 
@@ -249,19 +228,16 @@ class PlantNode(GraphNode):
         for p in parameters:
             if p.name in LIVE and getattr(self, LIVE[p.name][0], None) is not None:
                 setattr(getattr(self, LIVE[p.name][0]), LIVE[p.name][1], p.value)
-            if p.name == "controller_set" and self.selector is not None:  # checked: from the tick not applied yet
+            if p.name == "controller_set":  # checked: from the tick not applied yet
                 self.selector.swap(p.value or self.selector.sets[0], self.gate.k)
                 self.advance()
 
     def status(self):
         k, dt = self.gate.k, self.gate.dt
         values = self.run.status(time.monotonic())
-        open_faults = [] if self.selector is None else self.selector.open_faults()
-        if self.selector is not None:
-            values.update(lost_nodes=self.lost)
+        open_faults = self.selector.open_faults()
+        values.update(lost_nodes=self.lost)
         message = "; ".join(["finished" if self.finished else f"t = {k * dt:.3f} s"] + open_faults)
-        if self.run.fault is not None:
-            return 2, f"{message}; plant fault: {self.run.fault['message']}", values
         return (1 if open_faults else 0), message, values
 
 def main(args=None):

@@ -83,20 +83,20 @@ def mismatched_topics(report):
     return {t: v for t, v in report["topics"].items() if v["expected"] is not None and v["expected"] != v["recorded"]}
 
 
-#: node-local parameters of the plants (`suspension_ros.plant_run`), not of the configuration, that
-#: `--set plant.KEY=VALUE` gives both plants on their command line (params.yaml does not hold them)
+#: node-local parameters of the plant (`suspension_ros.plant_run`), not of the configuration, that
+#: `--set plant.KEY=VALUE` gives /plant on its command line (params.yaml does not hold them); the
+#: passive reference the recorder steps has no timeouts (it steps on each road sample)
 PLANT_LOCAL = ("command_timeout", "startup_timeout", "input_timeout")
 
 
 def plant_local_sets(sets):
-    """(the --set strings of the configuration, the --ros-args `extra` of the plants) of `sets`:
-    plant.KEY=VALUE with KEY in PLANT_LOCAL goes to /plant and /passive/plant as -p KEY:=VALUE,
+    """(the --set strings of the configuration, the --ros-args `extra` of the plant) of `sets`:
+    plant.KEY=VALUE with KEY in PLANT_LOCAL goes to /plant as -p KEY:=VALUE,
     checked by the plant's own Param; ConfigError naming the --set if the value is refused."""
     import yaml
 
     from suspension_config.loader import ConfigError
     from suspension_controller import registry
-    from suspension_ros import topics as T
     from suspension_ros.plant_run import run_parameters
     params = {p.key: p for p in run_parameters(registry.names()) if p.key in PLANT_LOCAL}
     rest, args = [], []
@@ -111,7 +111,7 @@ def plant_local_sets(sets):
         except (ValueError, yaml.YAMLError) as exc:
             raise ConfigError(f"--set {text}: plant.{key}: {' '.join(str(exc).split())}") from None
         args += ["-p", f"{key}:={value!r}"]
-    return rest, [(fqn, args) for fqn in ("/plant", f"{T.PASSIVE_NS}/plant")] if args else []
+    return rest, [("/plant", args)] if args else []
 
 
 def _swap(text):
