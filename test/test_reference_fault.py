@@ -93,3 +93,14 @@ def test_a_fault_within_the_warmup_leaves_null_scores_and_says_why(tmp_path, mon
     assert result["reference_fault"]["t"] == pytest.approx(0.839)
     assert result["metrics"]["passive_rms_body_acc_m_s2"] is None and result["metrics"]["rms_body_acc_m_s2"] > 0
     assert "within the 0.9 s warm-up" in err and "Jc, Ja: none" in out
+
+
+def test_a_graph_report_reads_the_fault_from_the_recorder_or_an_older_bags_twin_process():
+    from suspension_sil.report import reference_fault_of
+    fault = {"message": "state not finite", "t": 0.839}
+    ok = {"/plant": {"values": {"finished": True}}, "/metrics": {"values": {"recorded": {}}}}
+    assert reference_fault_of(ok) is None
+    assert reference_fault_of({**ok, "/metrics": {"values": {"reference_fault": fault}}}) == fault
+    # before the recorder stepped the reference, a plant process /passive/plant said it as plant_fault
+    assert reference_fault_of({**ok, "/passive/plant": {"values": {"plant_fault": fault}}}) == fault
+    assert reference_fault_of({**ok, "/plant": {"values": {"plant_fault": fault}}}) is None   # not the reference's

@@ -96,11 +96,9 @@ def build_report(bag, config, controller, mode, nodes, duration):
                    np.array(plant["bump_stop_time_s"]), np.array(plant["valve_saturated_ticks"], dtype=np.int64),
                    # a run recorded before the cavitation model finished only if it never cavitated
                    np.array(plant.get("cavitation_time_s", [0.0] * 4)))
-    # a passive reference that reached an impossible state is said in the recorder's status (in an
-    # older bag, the twin process's `plant_fault`) and has no accel after: its ticks before the
-    # fault time are the reference, as `simulate.run_passive` keeps them
-    reference_fault = statuses.get("/metrics", {}).get("values", {}).get("reference_fault") or \
-        statuses.get(PASSIVE_PLANT, {}).get("values", {}).get("plant_fault")
+    # the reference has no accel after its fault: its ticks before the fault time are the
+    # reference, as `simulate.run_passive` keeps them
+    reference_fault = reference_fault_of(statuses)
     ticks = n if reference_fault is None else int(round(reference_fault["t"] / dt)) - 1
     pa = _finite(tr, "passive_acc", PASSIVE_ACCEL, dt, ticks)
     zeros = np.zeros((ticks, 4))
@@ -185,6 +183,14 @@ def report_title(report):
 
 #: metrics the plant counts over the whole run only (not per segment)
 WHOLE_RUN = ("liftoff_time_s", "bump_stop_time_s", "valve_saturated_ticks", "cavitation_time_s")
+
+
+def reference_fault_of(statuses):
+    """{message, t} of the passive reference's impossible state from the nodes' latest statuses
+    ({name: {"values": ...}}), or None: the recorder's `reference_fault`, or, in a bag recorded
+    when a twin process `/passive/plant` was the reference, its `plant_fault`."""
+    return statuses.get("/metrics", {}).get("values", {}).get("reference_fault") or \
+        statuses.get(PASSIVE_PLANT, {}).get("values", {}).get("plant_fault")
 
 
 def swap_segments(active, passive, swaps, controller, n, dt, warmup, metrics, reference_fault=None):
