@@ -48,6 +48,14 @@ class Finished:
 FINISHED = Finished()
 
 
+def plant_at_rest(config, start_config, controller, road, dt, substeps):
+    """The `Plant` of the car of `config` at tick 0: in the closed-loop equilibrium of `controller`
+    on road sample `road` [m] (4,) under `start_config` (the run's configuration, where the active
+    car starts), `substeps` RK4 substeps a tick of dt [s]."""
+    x0, f0, _ = closed_loop_equilibrium(start_config, controller, road)
+    return Plant(P.pack(config.shared), x0, f0, np.asarray(road, dtype=float)[None], dt, substeps)
+
+
 class PlantRun:
     """The run of the car of `config` from the closed-loop equilibrium of `controller` on road
     sample 0, `substeps` RK4 substeps a tick, gated by `gate` (a `Lockstep`)."""
@@ -73,9 +81,8 @@ class PlantRun:
                 yield FINISHED
                 return
             if self.plant is None:
-                road = gate.road[0]
-                x0, f0, _ = closed_loop_equilibrium(self.config, self.controller, road)
-                self.plant = Plant(P.pack(self.config.shared), x0, f0, road[None], gate.dt, self.substeps)
+                self.plant = plant_at_rest(self.config, self.config, self.controller, gate.road[0], gate.dt,
+                                           self.substeps)
                 yield Outputs(gate.start(now()))  # tick 0 waits from now, not from before the solve
             else:
                 commands, road = gate.take(t)
@@ -175,8 +182,7 @@ class PassiveReference:
             return None
         road = np.asarray(heights, dtype=float)[None]
         if self.plant is None:
-            x0, f0, _ = closed_loop_equilibrium(self.start_config, self.controller, road[0])
-            self.plant = Plant(P.pack(self.config.shared), x0, f0, road, dt, self.substeps)
+            self.plant = plant_at_rest(self.config, self.start_config, self.controller, road[0], dt, self.substeps)
         else:
             try:
                 self.plant.step(self._closed, road)

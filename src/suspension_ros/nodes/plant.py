@@ -240,6 +240,7 @@ class PlantNode(GraphNode):
         message = "; ".join(["finished" if self.finished else f"t = {k * dt:.3f} s"] + open_faults)
         return (1 if open_faults else 0), message, values
 
+
 def main(args=None):
     return main_for(PlantNode, args)
 
