@@ -44,19 +44,22 @@ def test_info_lists_topics_types_counts_rates_duration(recorded, capsys):
     code, out, err = _info(capsys, recorded["bag"])
     assert code == 0, err
     assert "TRUNCATED" not in out
+    assert cli(["bag", "info", "--json", str(recorded["bag"])]) == 0
+    info = json.loads(capsys.readouterr().out)
     n = int(round(recorded["report"]["duration_s"] * 1000)) + 1
     table = T.topics(recorded["report"]["nodes"])
     for t in table:
         count = recorded["report"]["topics"][t.name]["recorded"]
+        times = info["topics"][t.name]
         if t.per_tick:
-            assert count == n, t.name
+            assert count == n and times["last_ns"] > times["first_ns"], t.name
         line = next(x for x in out.splitlines() if f"Topic: {t.name} |" in x)
         assert f"| Type: {t.type} |" in line and f"| Count: {count} |" in line, line
-        assert (" Hz |" if count >= 2 else " - |") in line.split("Rate:")[1], line   # a rate needs two messages
+        # a rate needs two messages at two times (a status topic's may all carry the last tick's stamp)
+        has_rate = count >= 2 and times["last_ns"] > times["first_ns"]
+        assert (" Hz |" if has_rate else " - |") in line.split("Rate:")[1], line
     assert len([x for x in out.splitlines() if "Topic: " in x]) == len(table)
     # rates and duration as the --json summary has them
-    assert cli(["bag", "info", "--json", str(recorded["bag"])]) == 0
-    info = json.loads(capsys.readouterr().out)
     assert info["complete"] and info["message_count"] == sum(t["count"] for t in info["topics"].values())
     clock = info["topics"]["/clock"]
     assert clock["rate_hz"] == pytest.approx((clock["count"] - 1) / ((clock["last_ns"] - clock["first_ns"]) * 1e-9))

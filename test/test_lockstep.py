@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from suspension_ros.command_selector import CommandSelector
-from suspension_ros.lockstep import Done, Hold, Lockstep, Ready, Waiting
+from suspension_ros.lockstep import Done, Hold, Lateness, Lockstep, Ready, Waiting
 
 DT, U_MAX = 1e-3, 1e-3
 ALL = tuple(range(4))
@@ -191,6 +191,22 @@ def test_real_time_waits_for_tick_0_commands_then_paces_to_the_wall_clock():
     timing = gate.timing(t1 + 4 * DT)
     assert timing["deadline_misses"] == 1
     assert timing["jitter_max_s"] == pytest.approx(1.5 * DT) and timing["jitter_mean_s"] == pytest.approx(0.95 * DT)
+
+
+@pytest.mark.parametrize("values", [
+    np.random.default_rng(7).lognormal(np.log(2e-4), 1.5, 20001),  # a run's spread, a tail to seconds
+    np.r_[np.zeros(990), np.full(10, 0.5)],                        # on time but for a 1 % tail
+    np.array([3e-4]),
+    np.zeros(5),
+], ids=["lognormal", "tail", "one", "zeros"])
+def test_the_lateness_p99_is_the_nearest_rank_percentile_to_one_per_cent(values):
+    lateness = Lateness()
+    for v in values:
+        lateness.add(float(v))
+    exact = np.percentile(values, 99, method="inverted_cdf")
+    assert exact <= lateness.p99() <= max(1.01 * exact, Lateness.FLOOR_S)
+    assert lateness.p99() <= lateness.max == values.max()
+    assert lateness.count == len(values) and lateness.total == pytest.approx(values.sum())
 
 
 def test_the_run_ends_after_tick_n_has_its_commands_and_the_recorder_acknowledged_it():

@@ -28,12 +28,42 @@ commands of some corners: real time's tick 0 waited its timeout), `Waiting` (wha
 for) or `Done` (the run is over).
 """
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 
 #: what a tick waits for from the graph's other nodes: silent for `input_timeout` (if set), the run fails
 INPUTS = ("road", "recorder")
+
+
+class Lateness:
+    """|lateness| [s] of the paced ticks, in constant time and memory however long the run: their
+    count, sum and maximum, and a histogram of bins 1 % wide from 1 us to 1000 s (the periodic
+    status reads it each second; a percentile of every tick so far was O(ticks) a read and grew
+    into a late tick a second of the 1 kHz graph). `p99` is the nearest-rank 99th percentile to
+    the bin: at most 1 % above it (and never above the maximum)."""
+
+    FLOOR_S = 1e-6
+    GROWTH = 1.01
+    BINS = int(math.log(1e9) / math.log(GROWTH)) + 2
+
+    def __init__(self):
+        self.count, self.total, self.max = 0, 0.0, 0.0
+        self.bins = np.zeros(self.BINS, dtype=np.int64)
+
+    def add(self, value):
+        self.count += 1
+        self.total += value
+        self.max = max(self.max, value)
+        ratio = value / self.FLOOR_S
+        self.bins[min(int(math.log(ratio) / math.log(self.GROWTH)) + 1, self.BINS - 1) if ratio > 1.0 else 0] += 1
+
+    def p99(self):
+        """Upper edge of the bin holding the ceil(0.99 count)-th smallest value [s]."""
+        rank = math.ceil(0.99 * self.count)
+        b = int(np.searchsorted(np.cumsum(self.bins), rank))
+        return min(self.FLOOR_S * self.GROWTH ** b, self.max)
 
 
 @dataclass(frozen=True)
@@ -85,9 +115,7 @@ class Lockstep:
         self.timed_out = False  # real time's tick 0 has waited its timeout: it no longer waits for commands
         self.wait_since = self.input_since = now
         self.wall_start = self.wall_end = None
-        # |lateness| [s] of each paced tick, preallocated: the periodic status reads it each second
-        # (a list turned into an array each time cost the 1 kHz real-time graph a late tick a second)
-        self.jitter, self.paced = np.empty(max(n, 1)), 0
+        self.lateness = Lateness()
         self.deadline_misses = 0
 
     # ---------------------------------------------------------------- inputs
@@ -188,10 +216,7 @@ class Lockstep:
         """(TickCommands of the current tick at `now`, road sample k+1 it steps to)."""
         if self.realtime and self.k > 0:
             late = now - (self.wall_start + (self.k + 1) * self.dt)
-            if self.paced == len(self.jitter):
-                self.jitter = np.concatenate([self.jitter, np.empty(len(self.jitter))])
-            self.jitter[self.paced] = abs(late)
-            self.paced += 1
+            self.lateness.add(abs(late))
             if late > self.dt:
                 self.deadline_misses += 1
         commands = self.selector.apply(self.k, now)
@@ -226,8 +251,8 @@ class Lockstep:
         if self.wall_start is not None:
             wall = (self.wall_end or now) - self.wall_start
             values.update(wall_time_s=wall, real_time_factor=(self.k * self.dt / wall) if wall > 0 else None)
-        if self.realtime and self.paced:
-            j = self.jitter[:self.paced]
-            values.update(jitter_mean_s=float(np.mean(j)), jitter_p99_s=float(np.percentile(j, 99)),
-                          jitter_max_s=float(np.max(j)), deadline_misses=self.deadline_misses)
+        j = self.lateness
+        if self.realtime and j.count:
+            values.update(jitter_mean_s=j.total / j.count, jitter_p99_s=j.p99(), jitter_max_s=j.max,
+                          deadline_misses=self.deadline_misses)
         return values

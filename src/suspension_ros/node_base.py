@@ -15,10 +15,12 @@ parameter set at run time goes through the same check and is refused with its re
 read-only (the plant packs the configuration once, the road is seeded once).
 """
 
+import gc
 import math
 import os
 import signal
 import sys
+import time
 import warnings
 
 import rclpy
@@ -95,6 +97,54 @@ def _descriptor(p):
     return d
 
 
+class Stagger:
+    """Phases for the periodic housekeeping of one process's nodes (statuses, graph scans, the
+    bag's flushes): the calls of the n-th timer made here fall at epoch + n * spacing modulo its
+    period, the epoch being the first one's creation. In the composed process the eight nodes'
+    1 s statuses, made at the same instant, otherwise fell due together, about 1.5 ms of work in
+    one tick of the 1 kHz real-time graph."""
+
+    def __init__(self, spacing):
+        self.spacing = spacing
+        self.epoch = None
+        self.count = 0
+
+    def delay(self, period, now):
+        """Steady-clock wait [s] from `now` to the start of the next timer (0 < delay <= period):
+        from then, a call every period."""
+        if self.epoch is None:
+            self.epoch = now
+        phase = self.epoch + self.count * self.spacing
+        self.count += 1
+        return period - (now - phase) % period
+
+
+#: 61 ms: no small multiple of it falls on another within a tick at the periods used (0.02 to 1 s)
+HOUSEKEEPING = Stagger(0.061)
+
+
+class StaggeredTimer:
+    """A steady-clock timer of `period` started after `delay` [s] (`Stagger`): calls at
+    creation + delay + k period, k >= 1."""
+
+    def __init__(self, node, period, callback, delay):
+        self._node = node
+        self.timer = node.create_timer(period, callback, clock=node.steady, autostart=False)
+        self._starter = node.create_timer(delay, self._start, clock=node.steady)
+
+    def _start(self):
+        self._node.destroy_timer(self._starter)
+        self._starter = None
+        self.timer.reset()
+
+    def destroy(self):
+        """Never call again (before or after the first call)."""
+        if self._starter is not None:
+            self._node.destroy_timer(self._starter)
+            self._starter = None
+        self._node.destroy_timer(self.timer)
+
+
 class GraphBehaviour:
     """A Node of the graph. Subclasses give `SECTION` (their config section or None) and
     `LOCAL` (their node-local parameters, tuple of `Param`), and call
@@ -124,7 +174,7 @@ class GraphBehaviour:
         self._diag_pub = self.create_publisher(DiagnosticArray, DIAGNOSTICS, status_qos())
         self.graph = self.param("graph")
         self._diag_wanted = 1 if "/metrics" in self.graph else 0
-        self._diag_timer = self.create_timer(1.0, self.publish_diagnostics, clock=self.steady)
+        self._diag_timer = self.housekeeping_timer(1.0, self.publish_diagnostics)
         self.add_on_set_parameters_callback(self._on_set)
         self.add_post_set_parameters_callback(self._after_set)
 
@@ -260,8 +310,13 @@ class GraphBehaviour:
         if self.finished:
             return
         self.finished = True
-        self._diag_timer.cancel()
+        self._diag_timer.destroy()
         self.publish_diagnostics()
+
+    def housekeeping_timer(self, period, callback):
+        """A steady-clock timer for periodic work beside the ticks, staggered against the
+        process's other such timers (`HOUSEKEEPING`)."""
+        return StaggeredTimer(self, period, callback, HOUSEKEEPING.delay(period, time.monotonic()))
 
     def fail(self, message):
         """A fatal error: log it, say it in /diagnostics, and stop the node (exit code 1)."""
@@ -388,6 +443,11 @@ def spin(nodes, until):
     executor = EventsExecutor()
     for n in nodes:
         executor.add_node(n)
+    # The start leaves ~160 000 long-lived objects (numpy, scipy, rclpy, numba): Python's full
+    # collections went through all of them, 80 to 230 ms each, early in a run (seen in every
+    # node, and in the composed process a hundred late ticks of the 1 kHz real-time graph).
+    # Frozen, they are never scanned again; what the run allocates is still collected.
+    gc.freeze()
     try:
         while rclpy.ok() and not until():
             executor.spin_once(timeout_sec=0.0 if intraprocess.pending() else 0.05)

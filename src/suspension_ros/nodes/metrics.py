@@ -69,7 +69,7 @@ class Metrics(GraphNode):
         Param("faults", STR, "", "", "the run's injected faults, ';'-separated specs (metadata: regress applies "
               "them again)"),
         Param("live_rate_hz", FLOAT, 2.0, "Hz", "rate of /metrics/comfort", min=0.1, max=50.0, read_only=False),
-        Param("flush_period", FLOAT, 0.05, "s", "bag flush period on the steady clock", min=0.01, max=0.5),
+        Param("flush_period", FLOAT, 0.02, "s", "bag flush period on the steady clock", min=0.01, max=0.5),
         Param("ack_every", INT, 5, "", "ticks between two recorder acknowledgements", min=1, max=100),
         Param("live", STR, "", "", "serve what is recorded, live, over the Foxglove WebSocket protocol at "
               "[HOST:]PORT ('': no live view)"),
@@ -106,12 +106,12 @@ class Metrics(GraphNode):
         for t in table:
             self._record(t.name, t.type, t.per_tick, t.publisher != "/metrics")
         self.joined, self.joined_topics = set(), set()  # the controller sets that joined while the graph runs
-        self.create_timer(SET_SCAN_S, self.discover_sets, clock=self.steady)
+        self.housekeeping_timer(SET_SCAN_S, self.discover_sets)
         self.ack_pub = self.create_publisher(Header, T.RECORDER_ACK, T.status_qos())
         self.comfort_pub = self.create_publisher(DiagnosticArray, T.COMFORT, T.status_qos())
-        self.create_timer(self.param("flush_period"), self.bag.flush, clock=self.steady)
+        self.housekeeping_timer(self.param("flush_period"), self.bag.flush)
         self.create_timer(0.02, self.on_timer, clock=self.steady)
-        self._live_timer = self.create_timer(1.0 / self.param("live_rate_hz"), self.publish_live, clock=self.steady)
+        self._live_timer = self.housekeeping_timer(1.0 / self.param("live_rate_hz"), self.publish_live)
 
     def _reference_config(self):
         """The configuration of the passive reference: the run's, with `reference`'s settings."""
@@ -245,9 +245,8 @@ class Metrics(GraphNode):
     def _after_set(self, parameters):
         super()._after_set(parameters)
         if any(p.name == "live_rate_hz" for p in parameters):  # accepted at run time: take effect
-            self.destroy_timer(self._live_timer)
-            self._live_timer = self.create_timer(1.0 / self.param("live_rate_hz"), self.publish_live,
-                                                 clock=self.steady)
+            self._live_timer.destroy()
+            self._live_timer = self.housekeeping_timer(1.0 / self.param("live_rate_hz"), self.publish_live)
 
     # ---------------------------------------------------------------- end of run
     def on_timer(self):

@@ -58,7 +58,7 @@ class PlantNode(GraphNode):
         self.corners_pub = self.graph_publisher(JointState, T.PLANT_CORNERS, qos)
         schedule = self._command_inputs(n, 1.0 / rate, realtime)
         self.swap_pub = self.graph_publisher(DiagnosticArray, T.CONTROLLER_SWAP, T.status_qos())
-        self.create_timer(SET_SCAN_S, self.discover_sets, clock=self.steady)
+        self.housekeeping_timer(SET_SCAN_S, self.discover_sets)
         if "/metrics" in self.graph and not realtime and self.param("recorder_lag") > 0:
             recorder_lag = self.param("recorder_lag")
             self.create_subscription(Header, T.RECORDER_ACK, self.on_ack, T.status_qos())
