@@ -1,6 +1,6 @@
 """The staggered housekeeping timers of a node process (statuses, graph scans, the bag's flushes):
 their phases, and that a staggered timer calls on its period after its delay and never once
-destroyed. Its own ROS domain, localhost discovery."""
+cancelled or destroyed. Its own ROS domain, localhost discovery."""
 
 import time
 
@@ -36,7 +36,7 @@ def node(ros_domain):
     rclpy.try_shutdown(context=context)
 
 
-def test_a_staggered_timer_calls_each_period_after_its_delay_and_never_once_destroyed(node):
+def test_a_staggered_timer_calls_each_period_after_its_delay_and_never_once_cancelled_or_destroyed(node):
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
     node, context = node
@@ -44,6 +44,7 @@ def test_a_staggered_timer_calls_each_period_after_its_delay_and_never_once_dest
     created = time.monotonic()
     StaggeredTimer(node, 0.02, lambda: calls.append(time.monotonic()), 0.05)
     StaggeredTimer(node, 0.02, lambda: never.append(1), 0.3).destroy()
+    StaggeredTimer(node, 0.02, lambda: never.append(2), 0.3).cancel()
     executor = SingleThreadedExecutor(context=context)
     executor.add_node(node)
     while len(calls) < 3 and time.monotonic() - created < 60.0:  # a hang guard, never the verdict

@@ -40,9 +40,9 @@ INPUTS = ("road", "recorder")
 class Lateness:
     """|lateness| [s] of the paced ticks, in constant time and memory however long the run: their
     count, sum and maximum, and a histogram of bins 1 % wide from 1 us to 1000 s (the periodic
-    status reads it each second; a percentile of every tick so far was O(ticks) a read and grew
-    into a late tick a second of the 1 kHz graph). `p99` is the nearest-rank 99th percentile to
-    the bin: at most 1 % above it (and never above the maximum)."""
+    status reads it each second; a percentile of every tick so far took 0.27 ms at 20 000 ticks,
+    in proportion to the ticks). `p99` is the nearest-rank 99th percentile to the bin: at most
+    1 % above it (and never above the maximum)."""
 
     FLOOR_S = 1e-6
     GROWTH = 1.01

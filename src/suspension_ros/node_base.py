@@ -119,7 +119,7 @@ class Stagger:
         return period - (now - phase) % period
 
 
-#: 61 ms: no small multiple of it falls on another within a tick at the periods used (0.02 to 1 s)
+#: 61 ms: the first 16 timers' calls stay 12 ms or more apart at the periods of 0.5 and 1 s
 HOUSEKEEPING = Stagger(0.061)
 
 
@@ -137,8 +137,14 @@ class StaggeredTimer:
         self._starter = None
         self.timer.reset()
 
+    def cancel(self):
+        """No more calls (before or after the first one); the timers stay the node's."""
+        if self._starter is not None:
+            self._starter.cancel()
+        self.timer.cancel()
+
     def destroy(self):
-        """Never call again (before or after the first call)."""
+        """No more calls, and the timers destroyed."""
         if self._starter is not None:
             self._node.destroy_timer(self._starter)
             self._starter = None
@@ -310,7 +316,7 @@ class GraphBehaviour:
         if self.finished:
             return
         self.finished = True
-        self._diag_timer.destroy()
+        self._diag_timer.cancel()
         self.publish_diagnostics()
 
     def housekeeping_timer(self, period, callback):
