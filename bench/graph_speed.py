@@ -135,10 +135,16 @@ KINDS = {"strut_state": "strut_state", "valve_command": "valve_command", "reques
          "odom": "odometry", "accel": "accel", "road": "road", "corners": "plant_corners", "clock": "clock"}
 
 
-def bag_write_cost(dt, table, flush_period=0.05):
-    """[s] per message of the recorder's bag writes (`BagWriter.write` of the bytes of each
-    per-tick topic of `table`, a flush every `flush_period` of ticks included), one second of ticks
-    written to a file."""
+def recorder_flush_period():
+    """The recorder's default `flush_period` [s]."""
+    from suspension_ros.nodes.metrics import Metrics
+    return next(p.default for p in Metrics.LOCAL if p.key == "flush_period")
+
+
+def bag_write_cost(dt, table, flush_period):
+    """The recorder's bag writes (`BagWriter.write` of the bytes of each per-tick topic of `table`,
+    a flush every `flush_period` of ticks), one second of ticks written to a file: ([s] per
+    message, flushes included; [s] of each flush)."""
     import tempfile
 
     from suspension_bag.write import BagWriter
@@ -154,13 +160,16 @@ def bag_write_cost(dt, table, flush_period=0.05):
         for t in topics:
             bag.add_topic(t.name, t.type)
         n, every = int(round(1.0 / dt)), max(1, int(round(flush_period / dt)))
+        flushes = []
         start = time.perf_counter()
         for k in range(n):
             for name, payload in data:
                 bag.write(name, payload, k)
             if (k + 1) % every == 0:
+                flushed = time.perf_counter()
                 bag.flush()
-        return (time.perf_counter() - start) / (n * len(data))
+                flushes.append(time.perf_counter() - flushed)
+        return (time.perf_counter() - start) / (n * len(data)), np.array(flushes)
 
 
 def numerics_per_tick(duration, sets):
@@ -204,9 +213,13 @@ def breakdown(duration, sets):
           f"recorder {1e6 * recorder:.0f} us, the rest {1e6 * rest:.0f} us "
           f"({1e6 * rest / deliveries:.0f} us per delivery: DDS, wake-up, executor, callback)")
     started = sampler.until(first_clock_ns)
-    write = bag_write_cost(dt, table)
+    period = recorder_flush_period()
+    write, flushes = bag_write_cost(dt, table, period)
+    longer = bag_write_cost(dt, table, 0.05)[1]
     print(f"  the recorder's bag writes: {1e6 * write:.1f} us a message, flushes included "
-          f"({1e6 * messages * write:.0f} us of its {1e6 * recorder:.0f} us a tick)")
+          f"({1e6 * messages * write:.0f} us of its {1e6 * recorder:.0f} us a tick); a flush of {period:g} s of "
+          f"messages {1e3 * flushes.mean():.2f} ms (max {1e3 * flushes.max():.2f}), of 0.05 s "
+          f"{1e3 * longer.mean():.2f} ms (max {1e3 * longer.max():.2f})")
     print("  CPU to start, launch to tick 0 [s]: " + ", ".join(
         f"{name} {seconds:.2f}" for name, seconds in sorted(started.items(), key=lambda kv: -kv[1])))
     for what, table in (("the graph's bytes, tick_cdr", costs), ("rclpy objects", objects)):

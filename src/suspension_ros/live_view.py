@@ -267,14 +267,13 @@ def layout(config):
     """The Foxglove layout (the app's importable JSON, as a dict) of a run of `config` (a loaded
     configuration: its stroke limit and valve saturation draw the limit lines)."""
     stroke_max, u_max = config.shared["strut.stroke_max"], config.shared["valve.max_flow"]
-    passive_accel = T.absolute(T.PASSIVE_NS, T.BODY_ACCEL)
     body = {}
     for key, (field, title, unit) in {"heave": ("linear.z", "heave z_s''", "m/s²"),
                                       "roll": ("angular.x", "roll θ''", "rad/s²"),
                                       "pitch": ("angular.y", "pitch -φ'' (REP 103: nose down positive)", "rad/s²")}.items():
         body[f"Plot!{key}"] = _plot(f"{title} [{unit}]: active against the passive twin", [
             _series(f"/body/accel.accel.{field}", "active", _CORNER_COLOURS[0]),
-            _series(f"{passive_accel}.accel.{field}", "passive", _PASSIVE_COLOUR)], unit)
+            _series(f"{T.PASSIVE_ACCEL}.accel.{field}", "passive", _PASSIVE_COLOUR)], unit)
     body["Plot!comfort"] = _plot("comfort indices so far (1 = passive)", [
         _series(_comfort_value("Jc"), "Jc", _CORNER_COLOURS[0]), _series(_comfort_value("Ja"), "Ja", _CORNER_COLOURS[1]),
         _series("1", "passive", _PASSIVE_COLOUR)])

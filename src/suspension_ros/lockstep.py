@@ -46,7 +46,8 @@ class Lateness:
 
     FLOOR_S = 1e-6
     GROWTH = 1.01
-    BINS = int(math.log(1e9) / math.log(GROWTH)) + 2
+    LOG_GROWTH = math.log(GROWTH)
+    BINS = int(math.log(1e9) / LOG_GROWTH) + 2
 
     def __init__(self):
         self.count, self.total, self.max = 0, 0.0, 0.0
@@ -57,7 +58,7 @@ class Lateness:
         self.total += value
         self.max = max(self.max, value)
         ratio = value / self.FLOOR_S
-        self.bins[min(int(math.log(ratio) / math.log(self.GROWTH)) + 1, self.BINS - 1) if ratio > 1.0 else 0] += 1
+        self.bins[min(int(math.log(ratio) / self.LOG_GROWTH) + 1, self.BINS - 1) if ratio > 1.0 else 0] += 1
 
     def p99(self):
         """Upper edge of the bin holding the ceil(0.99 count)-th smallest value [s]."""

@@ -45,6 +45,8 @@ PASSIVE_NS = "/passive"
 # "/<corner>" for a strut node)
 BODY_ODOM = "body/odom"
 BODY_ACCEL = "body/accel"
+#: the passive reference's body acceleration, which the recorder steps and publishes
+PASSIVE_ACCEL = f"{PASSIVE_NS}/{BODY_ACCEL}"
 PLANT_CORNERS = "plant/corners"
 STRUT_STATE = "strut_state"
 REQUESTED_FORCE = "requested_force"
@@ -216,7 +218,7 @@ def topics(graph=None):
                                "name [valve]; velocity [u commanded m^3/s]"
                                + ("; hot standby: applied only while its set is selected" if prefix else "")))
     if rec:  # the recorder steps the passive reference from /road (`plant_run.PassiveReference`)
-        table.append(Topic(absolute(PASSIVE_NS, BODY_ACCEL), "geometry_msgs/msg/AccelStamped", "/metrics", (),
+        table.append(Topic(PASSIVE_ACCEL, "geometry_msgs/msg/AccelStamped", "/metrics", (),
                            "1 per tick", "as /body/accel, passive reference (u = 0), stepped by the recorder; "
                            "none after its fault"))
     table.append(Topic(DIAGNOSTICS, "diagnostic_msgs/msg/DiagnosticArray", "every node", tuple(rec),

@@ -15,7 +15,6 @@ from suspension_ros import topics as T
 
 from .plots import BODY_ACC, RunTraces, run_figure
 
-PASSIVE_ACCEL = T.absolute(T.PASSIVE_NS, T.BODY_ACCEL)
 #: the passive twin process of bags recorded before the recorder stepped the reference itself
 PASSIVE_PLANT = f"{T.PASSIVE_NS}/plant"
 
@@ -31,7 +30,7 @@ def read_traces(bag, config, n):
     tr = {"heave_acc": nan(), "roll_acc": nan(), "pitch_acc": nan(), "stroke": nan(4), "cylinder_pressure": nan(4),
           "tyre_force": nan(4), "valve_flow": nan(4), "passive_acc": nan(3), "strut_force": nan(4)}
     statuses = {}
-    wanted = ["/body/accel", PASSIVE_ACCEL, "/plant/corners", T.DIAGNOSTICS] + \
+    wanted = ["/body/accel", T.PASSIVE_ACCEL, "/plant/corners", T.DIAGNOSTICS] + \
         [T.corner_topic(c, T.STRUT_STATE) for c in CORNERS]
     present = set(bag_info(bag)["topics"])
     for m in read_messages(bag, [t for t in wanted if t in present]):
@@ -46,7 +45,7 @@ def read_traces(bag, config, n):
             continue
         if m.topic == "/body/accel":
             tr["heave_acc"][k], tr["roll_acc"][k], tr["pitch_acc"][k] = T.accel_core(msg)
-        elif m.topic == PASSIVE_ACCEL:
+        elif m.topic == T.PASSIVE_ACCEL:
             tr["passive_acc"][k] = T.accel_core(msg)
         elif m.topic == "/plant/corners":
             tr["tyre_force"][k] = msg.effort
@@ -100,7 +99,7 @@ def build_report(bag, config, controller, mode, nodes, duration):
     # reference, as `simulate.run_passive` keeps them
     reference_fault = reference_fault_of(statuses)
     ticks = n if reference_fault is None else int(round(reference_fault["t"] / dt)) - 1
-    pa = _finite(tr, "passive_acc", PASSIVE_ACCEL, dt, ticks)
+    pa = _finite(tr, "passive_acc", T.PASSIVE_ACCEL, dt, ticks)
     zeros = np.zeros((ticks, 4))
     passive = Trace(dt, pa[:, 0], pa[:, 1], pa[:, 2], zeros, zeros, zeros, zeros) if ticks else None
     static_tyre = np.array(plant["static_force"]) + p[P.WHEEL_MASS] * p[P.GRAVITY]
@@ -125,7 +124,7 @@ def build_report(bag, config, controller, mode, nodes, duration):
                 unknown.add(topic)
     diag_own = (statuses.get("/metrics", {}).get("values", {}).get("published") or {}).get(T.DIAGNOSTICS, 0)
     expected[T.DIAGNOSTICS] = expected.get(T.DIAGNOSTICS, 0) + diag_own
-    for topic in (T.RECORDER_ACK, T.COMFORT, PASSIVE_ACCEL):
+    for topic in (T.RECORDER_ACK, T.COMFORT, T.PASSIVE_ACCEL):
         if topic in own:
             expected[topic] = own[topic]
     topics = {name: {"type": t["type"], "expected": None if name in unknown else expected.get(name),

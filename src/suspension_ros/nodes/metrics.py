@@ -51,7 +51,6 @@ from suspension_ros.tick_cdr import TickCdr
 
 #: how often [s] the recorder looks for controller sets that joined the running graph
 SET_SCAN_S = 0.5
-PASSIVE_ACCEL = T.absolute(T.PASSIVE_NS, T.BODY_ACCEL)
 JOINT_STATE = "sensor_msgs/msg/JointState"
 
 
@@ -94,8 +93,8 @@ class Metrics(GraphNode):
                                           self.config.nodes["plant"]["substeps"], n)
         if self.param("reference"):
             self.bag.update_metadata({"reference": self.param("reference")})
-        self.passive_pub = self.create_publisher(AccelStamped, PASSIVE_ACCEL, T.tick_qos())
-        self.comfort = LiveComfort("/body/accel", PASSIVE_ACCEL, n, self.dt,
+        self.passive_pub = self.create_publisher(AccelStamped, T.PASSIVE_ACCEL, T.tick_qos())
+        self.comfort = LiveComfort("/body/accel", T.PASSIVE_ACCEL, n, self.dt,
                                    self.config.nodes["metrics"]["warmup"])
         self.end = RunEnd([g for g in self.graph if g != "/metrics"])
         self.watch_lost(self.on_lost)
@@ -200,8 +199,8 @@ class Metrics(GraphNode):
         y = reference.road_sample(k, heights, self.dt)
         if y is not None:
             accel = self.cdr.accel(y, k)
-            self._send_own(self.passive_pub, PASSIVE_ACCEL, accel)
-            self.comfort.add(PASSIVE_ACCEL, k, self.read_accel(accel)[1])
+            self._send_own(self.passive_pub, T.PASSIVE_ACCEL, accel)
+            self.comfort.add(T.PASSIVE_ACCEL, k, self.read_accel(accel)[1])
         elif reference.fault is not None and not faulted:
             self.get_logger().error(f"{self.get_fully_qualified_name()}: the passive reference: "
                                     f"{reference.fault['message']}; it ends at "
