@@ -15,7 +15,7 @@ from numba import njit
 from _common import preset, rough_road, valve_commands
 from suspension_plant import model as m
 from suspension_plant.equilibrium import static_state
-from suspension_plant.plant import Plant, advance
+from suspension_plant.plant import WORK_SIZE, Plant, advance
 from suspension_plant.reference import reference_run
 
 DURATION = 20.0
@@ -39,7 +39,7 @@ def _evaluations(n, x, u, road, rate, p, static_force, dx, y, w):
 def kernel_alone(plant, commands, road):
     """Wall time [s] of the ticks stepped in one compiled loop, from a fresh copy of `plant`."""
     args = (plant.state.copy(), plant.static_force, commands, road, plant.params, plant.period, plant.substeps,
-            plant.outputs.copy(), plant.counters.copy(), plant.status.copy(), plant._work)
+            plant.outputs.copy(), plant.counters.copy(), plant.status.copy(), np.empty(WORK_SIZE))
     start = time.perf_counter()
     _ticks(*args)
     return time.perf_counter() - start
