@@ -9,6 +9,7 @@ allows (views). The plant overwrites its output array in place at every step, so
 measurement follows the plant: `copy()` it to keep a snapshot.
 """
 
+import functools
 from dataclasses import dataclass, fields
 
 import numpy as np
@@ -79,6 +80,16 @@ class BodyMeasurement:
                             for f in fields(self)))
 
 
+@functools.lru_cache(maxsize=64)
+def _checked_corners(corners):
+    """(corners as ints, whether they are consecutive and ascending), or ValueError unless they are
+    distinct corner indices; once per tuple, since the batch simulator asks it every tick."""
+    corners = tuple(int(c) for c in corners)
+    if any(c < 0 or c >= N_CORNERS for c in corners) or len(set(corners)) != len(corners):
+        raise ValueError(f"corners {corners} must be distinct indices in 0..{N_CORNERS - 1}")
+    return corners, all(b == a + 1 for a, b in zip(corners, corners[1:]))
+
+
 @dataclass
 class StrutMeasurement:
     """What one strut node measures at its C corners, each (B, C).
@@ -105,10 +116,7 @@ class StrutMeasurement:
         """From the plant outputs y (B, N_OUT) for the given corners (views if they are
         consecutive and ascending, e.g. all four or a single one; copies otherwise)."""
         y = np.atleast_2d(y)
-        corners = tuple(int(c) for c in corners)
-        if any(c < 0 or c >= N_CORNERS for c in corners) or len(set(corners)) != len(corners):
-            raise ValueError(f"corners {corners} must be distinct indices in 0..{N_CORNERS - 1}")
-        consecutive = all(b == a + 1 for a, b in zip(corners, corners[1:]))
+        corners, consecutive = _checked_corners(tuple(corners))
 
         def block(start):
             if consecutive:

@@ -242,6 +242,43 @@ def advance(x, static_force, command, road0, road1, p, period, substeps, y, coun
     return failed
 
 
+def buffer_size(batch):
+    """Length of the one float buffer a `Plant` of `batch` scenarios keeps its arrays in (`views`).
+    One buffer so that a tick's call of the compiled code passes four arguments, not twelve:
+    numba's dispatch costs about 0.07 us an argument."""
+    return 1 + P.SIZE + batch * (m.N_STATE + 8 + m.N_OUT + 16) + WORK_SIZE
+
+
+@njit(cache=True)
+def views(buffer, batch):
+    """The arrays of a plant's buffer (`buffer_size`): period (1,), params (SIZE,), state
+    (B, N_STATE), static_force (B, 4), road (B, 4), outputs (B, N_OUT), counters (B, 4, 4), work."""
+    ns = m.N_STATE
+    at = 1 + P.SIZE
+    x = buffer[at:at + batch * ns].reshape((batch, ns))
+    at += batch * ns
+    static_force = buffer[at:at + 4 * batch].reshape((batch, 4))
+    at += 4 * batch
+    road = buffer[at:at + 4 * batch].reshape((batch, 4))
+    at += 4 * batch
+    y = buffer[at:at + batch * m.N_OUT].reshape((batch, m.N_OUT))
+    at += batch * m.N_OUT
+    counters = buffer[at:at + 16 * batch].reshape((batch, 4, 4))
+    at += 16 * batch
+    return buffer[0:1], buffer[1:1 + P.SIZE], x, static_force, road, y, counters, buffer[at:at + WORK_SIZE]
+
+
+@njit(cache=True)
+def _tick(buffer, ints, command, road_next):
+    """`advance` on the arrays of a plant's buffer (`views`), ints being (substeps, status (B,));
+    then the period's end on the road is the next one's start."""
+    period, p, x, static_force, road, y, counters, work = views(buffer, ints.shape[0] - 1)
+    failed = advance(x, static_force, command, road, road_next, p, period[0], ints[0], y, counters, ints[1:], work)
+    if not failed:
+        road[:] = road_next
+    return failed
+
+
 class PlantFault(RuntimeError):
     """The plant reached a physically impossible state; the message names corner, variable, time,
     and `time` [s] is that time as a number (the state at it is the impossible one)."""
@@ -273,21 +310,26 @@ class Plant:
     """
 
     def __init__(self, params, state, static_force, road, period, substeps):
-        self.params = np.ascontiguousarray(params, dtype=float)
-        self.state = np.array(np.atleast_2d(state), dtype=float)
-        batch = self.state.shape[0]
-        self.static_force = np.ascontiguousarray(np.broadcast_to(static_force, (batch, N_CORNERS)), dtype=float)
+        state = np.atleast_2d(state)
+        batch = state.shape[0]
+        self._buffer = np.zeros(buffer_size(batch))
+        (period_, self.params, self.state, self.static_force, self.road, self.outputs, self.counters,
+         _) = views(self._buffer, batch)
+        period_[0] = period
+        self.params[:] = params
+        self.state[:] = state
+        self.static_force[:] = np.broadcast_to(static_force, (batch, N_CORNERS))
+        self.road[:] = np.broadcast_to(road, (batch, N_CORNERS))
         self.period = float(period)
         self.substeps = int(substeps)
         self.ticks = 0
-        self.road = np.array(np.broadcast_to(road, (batch, N_CORNERS)), dtype=float)
-        self.outputs = np.empty((batch, m.N_OUT))
-        self.counters = np.zeros((batch, 4, N_CORNERS))
-        self.status = np.array([_check(x) for x in self.state], dtype=np.int64)
+        self._ints = np.empty(batch + 1, dtype=np.int64)
+        self._ints[0] = self.substeps
+        self.status = self._ints[1:]
+        self.status[:] = [_check(x) for x in self.state]
         if self.status.max() != OK:
             bad = int(np.flatnonzero(self.status != OK)[0])
             raise PlantFault(f"scenario {bad}: initial " + describe_fault(int(self.status[bad]), 0.0), 0.0)
-        self._work = np.empty(WORK_SIZE)
         zero = np.zeros(N_CORNERS)
         for b in range(batch):
             self.outputs[b] = m.outputs(self.state[b], zero, self.road[b], zero, self.params, self.static_force[b])
@@ -304,12 +346,10 @@ class Plant:
         Raises PlantFault naming corner, variable and time if a scenario reaches an impossible
         state (the state of the other scenarios stays valid).
         """
-        if advance(self.state, self.static_force, command, self.road, road_next, self.params,
-                   self.period, self.substeps, self.outputs, self.counters, self.status, self._work):
+        if _tick(self._buffer, self._ints, command, road_next):
             bad = int(np.flatnonzero(self.status != OK)[0])
             time = self.time + self.period
             raise PlantFault(f"scenario {bad}: " + describe_fault(int(self.status[bad]), time), time)
-        self.road[:] = road_next
         self.ticks += 1
         return self.outputs
 

@@ -15,6 +15,7 @@ from metrics.comfort import Trace, compute_metrics
 from suspension_controller.closed_loop import ControllerSet, equilibria
 from suspension_plant import model as m
 from suspension_plant import parameters as P
+from suspension_plant.jit import njit
 from suspension_plant.plant import Plant, PlantFault
 
 #: output columns a run keeps per tick: (name, first column, width)
@@ -25,6 +26,26 @@ RECORDED = (
     ("valve_flow", m.Y_VALVE_FLOW, 4), ("strut_force", m.Y_STRUT_FORCE, 4),
     ("ideal_force", m.Y_IDEAL_FORCE, 4), ("road", m.Y_ROAD, 4),
 )
+#: the output columns RECORDED keeps, in its order
+_COLUMNS = np.concatenate([np.arange(col, col + width) for _, col, width in RECORDED])
+
+
+@njit(cache=True)
+def _record(y, columns, recorded, k):
+    """recorded[:, k] = y[:, columns], without numpy's per-call cost: one call a tick instead of
+    one a trace (a quarter of a tick of the batch loop at 1 kHz)."""
+    for b in range(y.shape[0]):
+        for j in range(columns.shape[0]):
+            recorded[b, k, j] = y[b, columns[j]]
+
+
+def _traces(recorded):
+    """{name: (B, n) or (B, n, width)}: views of the RECORDED columns of recorded (B, n, columns)."""
+    traces, at = {}, 0
+    for name, _, width in RECORDED:
+        traces[name] = recorded[:, :, at] if width == 1 else recorded[:, :, at:at + width]
+        at += width
+    return traces
 
 
 @dataclass
@@ -72,20 +93,18 @@ def run(config, controller, roads, start=None, progress=None):
     x0, f0 = start
     plant = Plant(p, x0, f0, roads[:, 0], dt, config.nodes["plant"]["substeps"])
     laws = ControllerSet.build(config, controller)
-    traces = {name: np.empty((batch, n) if width == 1 else (batch, n, width)) for name, _, width in RECORDED}
+    recorded = np.empty((batch, n, _COLUMNS.size))
     y = plant.outputs  # every law resets itself from its first measurements
     for k in range(n):
         try:
             y = plant.step(laws.step(y), roads[:, k + 1])
         except PlantFault as fault:
-            fault.partial = RunResult(controller, dt, {name: v[:, :k] for name, v in traces.items()},
-                                      plant.counters.copy(), x0, f0)
+            fault.partial = RunResult(controller, dt, _traces(recorded[:, :k]), plant.counters.copy(), x0, f0)
             raise
-        for name, col, width in RECORDED:
-            traces[name][:, k] = y[:, col] if width == 1 else y[:, col:col + width]
+        _record(y, _COLUMNS, recorded, k)
         if progress is not None and k % 100 == 0:
             progress(k)
-    return RunResult(controller, dt, traces, plant.counters.copy(), x0, f0)
+    return RunResult(controller, dt, _traces(recorded), plant.counters.copy(), x0, f0)
 
 
 def run_passive(config, roads, start):
