@@ -1,6 +1,9 @@
 """Measurement containers built from plant outputs."""
 
+import re
+
 import numpy as np
+import pytest
 
 from suspension_controller.signals import BodyMeasurement, StrutMeasurement
 from suspension_plant import model as m
@@ -45,3 +48,14 @@ def test_strut_from_outputs():
     sub = four.subset((1, 3))
     np.testing.assert_array_equal(sub.stroke, StrutMeasurement.from_outputs(y, (1, 3)).stroke)
     assert sub.corners == (1, 3)
+
+
+def test_strut_corners_are_checked_on_every_call_and_lists_are_taken():
+    y = outputs()
+    for bad in ((0, 0), (1, 4), (-1,)):
+        for _ in range(2):  # the check is memoised: a refusal must not be
+            with pytest.raises(ValueError, match=re.escape(f"corners {bad} must be distinct")):
+                StrutMeasurement.from_outputs(y, bad)
+    listed = StrutMeasurement.from_outputs(y, [3, 1])
+    assert listed.corners == (3, 1)
+    np.testing.assert_array_equal(listed.stroke, y[:, [m.Y_STROKE + 3, m.Y_STROKE + 1]])
