@@ -245,7 +245,7 @@ def advance(x, static_force, command, road0, road1, p, period, substeps, y, coun
 def buffer_size(batch):
     """Length of the one float buffer a `Plant` of `batch` scenarios keeps its arrays in (`views`).
     One buffer so that a tick's call of the compiled code passes four arguments, not twelve:
-    numba's dispatch costs about 0.07 us an argument."""
+    numba's dispatcher works out the type of every argument on every call."""
     return 1 + P.SIZE + batch * (m.N_STATE + 8 + m.N_OUT + 16) + WORK_SIZE
 
 

@@ -32,8 +32,8 @@ _COLUMNS = np.concatenate([np.arange(col, col + width) for _, col, width in RECO
 
 @njit(cache=True)
 def _record(y, columns, recorded, k):
-    """recorded[:, k] = y[:, columns], without numpy's per-call cost: one call a tick instead of
-    one a trace (a quarter of a tick of the batch loop at 1 kHz)."""
+    """recorded[:, k] = y[:, columns] in one compiled call a tick, rather than a numpy assignment,
+    with its fixed cost, for each of the 13 traces."""
     for b in range(y.shape[0]):
         for j in range(columns.shape[0]):
             recorded[b, k, j] = y[b, columns[j]]
