@@ -1,6 +1,8 @@
 """ISO 2631-1 Wk weighting: analog magnitude and digital filter against the standard's Table 3."""
 
 import math
+import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -76,3 +78,21 @@ def test_low_sample_rate_is_refused():
 def test_skip_longer_than_signal_is_refused():
     with pytest.raises(ValueError, match="no samples"):
         wk_rms(np.zeros(100), FS, skip_s=1.0)
+
+
+@pytest.mark.parametrize("fs", [250.0, FS, 4000.0])
+def test_filter_is_scipy_sosfilt_bit_for_bit(fs):
+    # the compiled cascade stands in for scipy.signal.sosfilt so that the Wk of every run keeps its last bit
+    rng = np.random.default_rng(int(fs))
+    for n in (1, 3, 20_000):
+        x = rng.standard_normal(n) * 10.0 ** rng.uniform(-4.0, 2.0)
+        assert np.array_equal(wk_filter(x, fs), sps.sosfilt(wk_sos(fs), x))
+    strided = rng.standard_normal(2_000)[::3]
+    assert np.array_equal(wk_filter(strided, fs), sps.sosfilt(wk_sos(fs), strided))
+
+
+def test_weighting_and_the_cli_leave_scipy_signal_unimported():
+    # scipy.signal pulls in scipy.stats: 0.4 to 0.8 s of CPU in every sweep worker and every command
+    code = ("import sys, numpy as np; import suspension_sil.commands; from metrics.iso2631 import wk_rms; "
+            "wk_rms(np.ones(500), 1000.0); assert 'scipy.signal' not in sys.modules, 'scipy.signal imported'")
+    subprocess.run([sys.executable, "-c", code], check=True, timeout=120)

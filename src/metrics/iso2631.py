@@ -84,7 +84,8 @@ def _bilinear_biquad(num, den, prewarp_hz, sample_rate_hz):
 
 
 def wk_sos(sample_rate_hz):
-    """Digital Wk as second-order sections, shape (4, 6), for `scipy.signal.sosfilt`.
+    """Digital Wk as second-order sections, shape (4, 6), rows [b0 b1 b2 1 a1 a2] (the layout of
+    `scipy.signal.sosfilt`).
 
     Raises ValueError unless sample_rate_hz > 2 f2 = 200 Hz (the band limit must lie below Nyquist).
     """
@@ -104,7 +105,7 @@ def wk_filter(signal, sample_rate_hz):
     x = np.asarray(signal, dtype=float)
     if x.ndim != 1:
         raise ValueError(f"signal must be 1-D, got shape {x.shape}")
-    from scipy.signal import sosfilt  # at use: scipy.signal costs the recorder node 0.3 s to start
+    from .biquads import sosfilt  # at use: numba costs a node that never weights 0.2 s to start
     return sosfilt(wk_sos(sample_rate_hz), x)
 
 

@@ -7,7 +7,6 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
-from scipy.signal import welch  # noqa: E402
 
 from suspension_bag.output import new_file  # noqa: E402
 from suspension_plant import parameters as P  # noqa: E402
@@ -61,6 +60,7 @@ def draw_run(run, title):
     """The figure of one run against passive: body accelerations, the heave-acceleration PSD,
     strokes against the stroke limit, strut forces, valve flows against u_max; Jc and Ja in the
     title; fault intervals shaded, swaps marked. Returns the matplotlib Figure."""
+    from scipy.signal import welch  # at use: scipy.signal (and scipy.stats) cost every command 0.4 to 0.8 s to start
     n = run.acc.shape[0]
     t = np.arange(1, n + 1) * run.dt
     fig = plt.figure(figsize=(12, 12), constrained_layout=True)
