@@ -5,6 +5,7 @@ import re
 import numpy as np
 import pytest
 
+from suspension_controller.attitude import as_reported, quaternion_from_roll_pitch, roll_pitch_from_quaternion
 from suspension_controller.signals import BodyMeasurement, StrutMeasurement
 from suspension_plant import model as m
 
@@ -30,6 +31,19 @@ def test_body_from_outputs_is_a_view():
     assert not np.shares_memory(snapshot.heave, y)
     np.testing.assert_allclose(snapshot.heave, y[:, m.Y_HEAVE] - 1.0, rtol=1e-12)  # the copy does not follow
     assert body.batch == 3
+
+
+def test_attitude_round_trip_is_the_interpreted_one_bit_for_bit():
+    # compiled for the batch loop; the interpreted source (Python's math, what the graph ran
+    # before) is the reference, so bags and baselines keep their last bits
+    rng = np.random.default_rng(7)
+    for scale in (1e-9, 1e-3, 0.1, 1.5):
+        roll, pitch = rng.uniform(-scale, scale, (2, 2000))
+        quaternions = [quaternion_from_roll_pitch.py_func(r, -p) for r, p in zip(roll, pitch)]
+        angles = np.array([roll_pitch_from_quaternion.py_func(*q) for q in quaternions])
+        got_roll, got_pitch = as_reported(roll, pitch)
+        assert np.array_equal(got_roll, angles[:, 0]) and np.array_equal(got_pitch, -angles[:, 1])
+        assert [quaternion_from_roll_pitch(r, -p) for r, p in zip(roll, pitch)] == quaternions
 
 
 def test_strut_from_outputs():
