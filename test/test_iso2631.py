@@ -92,7 +92,7 @@ def test_filter_is_scipy_sosfilt_bit_for_bit(fs):
 
 
 def test_weighting_and_the_cli_leave_scipy_signal_unimported():
-    # scipy.signal pulls in scipy.stats: 0.4 to 0.8 s of CPU in every sweep worker and every command
+    # scipy.signal pulls in scipy.stats, which no sweep worker or command needs at its start
     code = ("import sys, numpy as np; import suspension_sil.commands; from metrics.iso2631 import wk_rms; "
             "wk_rms(np.ones(500), 1000.0); assert 'scipy.signal' not in sys.modules, 'scipy.signal imported'")
     subprocess.run([sys.executable, "-c", code], check=True, timeout=120)

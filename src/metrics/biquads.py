@@ -1,7 +1,7 @@
 """A cascade of second-order sections filtered from rest: what `scipy.signal.sosfilt` computes,
 bit for bit (the same direct form II transposed, the same order of roundings), compiled, so that
-weighting an acceleration does not import scipy.signal, which pulls in scipy.stats: 0.4 to 0.8 s
-of CPU in every process that weights one (each worker of a sweep, the recorder at a run's end)."""
+weighting an acceleration does not import scipy.signal, which pulls in scipy.stats, in every
+process that weights one (each worker of a sweep, the recorder at a run's end)."""
 
 import numpy as np
 

@@ -105,7 +105,7 @@ def wk_filter(signal, sample_rate_hz):
     x = np.asarray(signal, dtype=float)
     if x.ndim != 1:
         raise ValueError(f"signal must be 1-D, got shape {x.shape}")
-    from .biquads import sosfilt  # at use: numba costs a node that never weights 0.2 s to start
+    from .biquads import sosfilt  # at use: importing the metrics loads no compiler
     return sosfilt(wk_sos(sample_rate_hz), x)
 
 

@@ -5,8 +5,7 @@ The round trip angles -> quaternion -> angles is not exact in floating point (it
 bits), and the valve's dead zone can amplify a last-bit difference into a different command. So
 the batch simulator passes its measurements through the same round trip as the ROS messages do,
 with the very same compiled functions, and the two stay equal to the bit. Compiled because the
-batch simulator makes the round trip for every scenario at every tick: in Python it was a third
-of a sliding tick's controller cost at a batch of three.
+batch simulator makes the round trip for every scenario at every tick.
 """
 
 import math

@@ -320,11 +320,9 @@ class Plant:
         self.state[:] = state
         self.static_force[:] = np.broadcast_to(static_force, (batch, N_CORNERS))
         self.road[:] = np.broadcast_to(road, (batch, N_CORNERS))
-        self.period = float(period)
-        self.substeps = int(substeps)
         self.ticks = 0
         self._ints = np.empty(batch + 1, dtype=np.int64)
-        self._ints[0] = self.substeps
+        self._ints[0] = substeps
         self.status = self._ints[1:]
         self.status[:] = [_check(x) for x in self.state]
         if self.status.max() != OK:
@@ -333,6 +331,16 @@ class Plant:
         zero = np.zeros(N_CORNERS)
         for b in range(batch):
             self.outputs[b] = m.outputs(self.state[b], zero, self.road[b], zero, self.params, self.static_force[b])
+
+    @property
+    def period(self):
+        """Control period [s], as the compiled tick reads it from the buffer."""
+        return float(self._buffer[0])
+
+    @property
+    def substeps(self):
+        """RK4 substeps per period, as the compiled tick reads them."""
+        return int(self._ints[0])
 
     @property
     def time(self):

@@ -60,7 +60,7 @@ def draw_run(run, title):
     """The figure of one run against passive: body accelerations, the heave-acceleration PSD,
     strokes against the stroke limit, strut forces, valve flows against u_max; Jc and Ja in the
     title; fault intervals shaded, swaps marked. Returns the matplotlib Figure."""
-    from scipy.signal import welch  # at use: scipy.signal (and scipy.stats) cost every command 0.4 to 0.8 s to start
+    from scipy.signal import welch  # at use: scipy.signal pulls in scipy.stats, which no other command needs
     n = run.acc.shape[0]
     t = np.arange(1, n + 1) * run.dt
     fig = plt.figure(figsize=(12, 12), constrained_layout=True)
