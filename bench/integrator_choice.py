@@ -17,11 +17,9 @@ from scipy.linalg import lu_factor, lu_solve
 
 from _common import ACCOUNT_GAIN, preset, relative_rms_error, rk4_heave_acc, rough_road, valve_commands
 from suspension_plant import model as m
-from suspension_plant import parameters as P
-from suspension_plant.actuator import valve_flow
 from suspension_plant.equilibrium import static_state
 from suspension_plant.linearise import jacobian, spectral_radius
-from suspension_plant.reference import reference_run
+from suspension_plant.reference import held_inputs, reference_run
 
 DURATION = 2.0
 
@@ -40,21 +38,20 @@ B = np.array([0.242123807060953, -1.22325058390451, 1.54526025533510, 0.43586652
 
 def rosenbrock_heave_acc(p, x0, static_force, road, commands, period, steps):
     """Body heave accelerations (n,) of ROS34PW2 at `steps` steps a tick, inputs held as `Plant.step` holds them."""
-    dx, y, w = np.empty(m.N_STATE), np.empty(m.N_OUT), np.empty((m.N_WORK, 4))
     x = np.array(x0, dtype=float)
     h = period / steps
     acc = np.empty(commands.shape[0])
     for k, command in enumerate(commands):
-        u = np.array([valve_flow(c, p[P.MAX_FLOW], p[P.DZ_LEFT], p[P.DZ_RIGHT], p[P.DZ_SLOPE])[0] for c in command])
-        rate = (road[k + 1] - road[k]) / period
+        u, rate = held_inputs(p, command, road[k], road[k + 1], period)
 
         def f(state, t):
-            m.derivatives(np.ascontiguousarray(state), u, road[k] + rate * t, rate, p, static_force, dx, y, w)
-            return dx.copy()
+            return m.rhs(state, u, road[k] + rate * t, rate, p, static_force)
 
         for j in range(steps):
             t = j * h
             f0 = f(x, t)
+            # forward differences in every state, cavities too, at the tick's road rate: not
+            # linearise.jacobian, which holds the cavities and the road still, as at rest
             jac = np.empty((m.N_STATE, m.N_STATE))
             for q in range(m.N_STATE):
                 e = 1e-7 * max(abs(x[q]), 1e-3)

@@ -29,6 +29,13 @@ def state_atol(scale=1.0):
     return atol * scale
 
 
+def held_inputs(p, command, road0, road1, period):
+    """(valve flows (4,), road rate (4,)) over one control period, as `Plant.step` holds them: the
+    commanded flows through the valve's dead zone and saturation, the road linear between ticks."""
+    u = np.array([valve_flow(c, p[P.MAX_FLOW], p[P.DZ_LEFT], p[P.DZ_RIGHT], p[P.DZ_SLOPE])[0] for c in command])
+    return u, (road1 - road0) / period
+
+
 def reference_run(p, x0, static_force, road, commands, period, rtol=1e-9):
     """Integrate tick by tick with Radau; returns (states (n+1, N_STATE), outputs (n+1, N_OUT)).
 
@@ -45,9 +52,7 @@ def reference_run(p, x0, static_force, road, commands, period, rtol=1e-9):
     w = np.empty((m.N_WORK, 4))
     x = np.array(x0, dtype=float)
     for k in range(n):
-        u = np.array([valve_flow(c, p[P.MAX_FLOW], p[P.DZ_LEFT], p[P.DZ_RIGHT], p[P.DZ_SLOPE])[0]
-                      for c in commands[k]])
-        rate = (road[k + 1] - road[k]) / period
+        u, rate = held_inputs(p, commands[k], road[k], road[k + 1], period)
 
         def f(t, s):
             m.derivatives(s, u, road[k] + rate * t, rate, p, static_force, dx, y, w)
