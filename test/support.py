@@ -319,6 +319,21 @@ class Probe:
         wait_for(reached, timeout, lambda: f"/clock to reach {t} s (at {self.sim})", interval=0.002)
         return self.sim
 
+    def wait_stamp(self, topic, msg_type, t, timeout=90.0):
+        """Wait until a message on `topic` (stamped, of `msg_type`) stamped `t` [s] or later has
+        come; returns its stamp [s]. Best effort: the probe never holds a publisher back."""
+        from rclpy.qos import QoSProfile, ReliabilityPolicy
+        latest = [-1.0]
+
+        def on_message(msg):
+            latest[0] = max(latest[0], msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec)
+
+        # kept until the probe closes: destroyed here it could be in the spinning thread's wait
+        self.node.create_subscription(msg_type, topic, on_message,
+                                      QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT))
+        wait_for(lambda: latest[0] >= t, timeout, lambda: f"{topic} stamped {t} s (at {latest[0]})", interval=0.002)
+        return latest[0]
+
     def set_parameters(self, node, values, timeout=20.0):
         """SetParameters on `node` (fully qualified name): the list of SetParametersResult."""
         from rclpy.parameter import Parameter

@@ -524,11 +524,12 @@ def test_lockstep_under_load_with_stopped_nodes_and_cold_caches_equals_batch(tmp
 
 
 def test_a_standby_node_retired_through_its_lifecycle_is_not_waited_for(tmp_path, ros_domain):
-    """A standby set whose fr strut controller is deactivated (as `swap --retire` does) at 0.3 s
-    of a 1 s run: lockstep would wait for it forever, but the launcher says it is no longer
-    active; the run completes, the selected set's numbers are the batch run's, and the loss is in
-    the report."""
+    """A standby set whose fr strut controller is deactivated (as `swap --retire` does) once it has
+    computed 0.3 s of a 1 s run: lockstep would wait for it forever, but the launcher says it is no
+    longer active; the run completes, the selected set's numbers are the batch run's, and the loss
+    is in the report."""
     from lifecycle_msgs.msg import Transition
+    from sensor_msgs.msg import JointState
 
     from suspension_config.scenario import scenario_road
     from suspension_sil.commands.swap import SwapClient
@@ -542,7 +543,9 @@ def test_a_standby_node_retired_through_its_lifecycle_is_not_waited_for(tmp_path
             client = SwapClient(domain)
             try:
                 assert client.lifecycle("/adaptive/fr/strut_controller", 60.0) == "active"
-                probe.wait_sim(KILL_AT)
+                # lockstep does not wait for a standby until it has spoken, which takes as long as
+                # its discovery: the evidence that it computes, not the plant's time
+                probe.wait_stamp("/adaptive/fr/valve_command", JointState, KILL_AT)
                 client.transition("/adaptive/fr/strut_controller", Transition.TRANSITION_DEACTIVATE, 20.0)
                 return probe.sim
             finally:

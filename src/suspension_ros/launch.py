@@ -387,7 +387,7 @@ def launch(plan, out_dir, domain_id, composed=False, timeout=None, echo=None, ex
 
     def on_signal(signum, _frame):
         stop["signal"] = signum
-        raise _Stop()
+        raise _Stop()  # interrupts the waits before tick 0 too; the signal recorded is what counts
 
     old = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
     dead = {}
@@ -422,6 +422,8 @@ def launch(plan, out_dir, domain_id, composed=False, timeout=None, echo=None, ex
             recorder = "composed" if composed else "/metrics"
             checked, gone, watched, own = t0, set(), set(), {spec.fqn for spec in plan}
             while True:
+                if stop["signal"] is not None:  # its _Stop was swallowed where it was raised
+                    raise _Stop()
                 for name, (proc, log) in procs.items():
                     rc = proc.poll()
                     if rc is None or name in dead:
@@ -456,7 +458,11 @@ def launch(plan, out_dir, domain_id, composed=False, timeout=None, echo=None, ex
                         echo(f"warning: node {', '.join(sorted(left))} left the graph; the plant treats "
                              "its corner as a fault")
                     gone |= left
-        except _Stop:
+        except BaseException:
+            if stop["signal"] is None:
+                raise
+            # a _Stop raised while rclpy's C++ calls back into Python (converting a message it
+            # takes) comes out as pybind11's RuntimeError, not as itself
             raise KeyboardInterrupt(f"stopped by signal {stop['signal']}") from None
     finally:
         for s in old:
