@@ -547,13 +547,12 @@ def test_a_standby_node_retired_through_its_lifecycle_is_not_waited_for(tmp_path
                 # its discovery: the evidence that it computes, not the plant's time
                 probe.wait_stamp("/adaptive/fr/valve_command", JointState, KILL_AT)
                 client.transition("/adaptive/fr/strut_controller", Transition.TRANSITION_DEACTIVATE, 20.0)
-                return probe.sim
             finally:
                 client.close()
 
         box = in_thread(retire)
         launched = launch(plan, str(tmp_path), domain, timeout=120)
-        retired_at = joined(box)
+        joined(box)
     report = build_report(tmp_path / "run.mcap", config, "sliding", "lockstep", launched["nodes"], DURATION)
     assert [(e["node"], e["event"], e["reason"]) for e in report["lost_nodes"]] == \
         [("/adaptive/fr/strut_controller", "inactive", "lifecycle: deactivating (no longer active)")]
@@ -561,7 +560,13 @@ def test_a_standby_node_retired_through_its_lifecycle_is_not_waited_for(tmp_path
     n = int(round(DURATION / DT))
     ticks = [T.stamp_tick(m.message.header.stamp, int(DT * 1e9))
              for m in read_messages(tmp_path / "run.mcap", ["/adaptive/fr/valve_command"])]
-    assert round(KILL_AT / DT) <= max(ticks) <= round(retired_at / DT) + 1   # it stopped when it was retired
+    # it stopped when it was retired: a command of tick k needs the plant's state of tick k, and the
+    # plant hears of the loss (from the launcher, after the node's transition) no earlier; the probe's
+    # own /clock may lag the plant by ticks on a loaded machine, so the bound is the plant's word
+    heard = [T.diagnostic_status(st)[2]["tick"] for m in read_messages(tmp_path / "run.mcap", [T.DIAGNOSTICS])
+             for st in m.message.status if st.name == "/plant"
+             and any(e.startswith("/adaptive/fr/strut_controller:") for e in T.diagnostic_status(st)[2]["lost_nodes"])]
+    assert heard and round(KILL_AT / DT) <= max(ticks) <= heard[0] < n
     road = scenario_road(config, DURATION)[None]
     active = run(config, "sliding", road)
     expected = evaluate(config, active, run(config, "passive", road, start=active.start))
