@@ -106,6 +106,28 @@ def test_a_standby_that_never_spoke_is_not_waited_for_until_it_does():
     assert sel.lagging_standby(106) == [1]         # and from then on lockstep waits when it lags
 
 
+def test_the_graphs_standby_is_waited_for_from_tick_0_and_a_joined_set_only_once_it_spoke():
+    sel = CommandSelector(["sliding", "adaptive"], "sliding", DT, U_MAX, standby_lag=5, standby_from_start=True)
+    sel.add_set("skyhook")                                        # joined before tick 0 was stepped
+    _send(sel, 0, 0, [1e-4] * 4)
+    assert sel.missing_corners(0) == [(1, i) for i in range(4)]   # the graph's standby, not skyhook
+    _send(sel, 1, 0, [2e-4] * 4)
+    assert sel.missing_corners(0) == [] and sel.refusal("adaptive", 5, 0.0) is None
+    assert sel.lagging_standby(6) == [1]                          # waited for from then on
+    assert sel.missing_corners(1) == [(0, i) for i in range(4)]   # later ticks wait for the selected set only
+    lost = CommandSelector(["sliding", "adaptive"], "sliding", DT, U_MAX, standby_from_start=True)
+    lost.lose(1, 2, 0)                                            # its rl node is lost: no longer waited for
+    assert lost.missing_corners(0) == [(0, i) for i in range(4)] + [(1, i) for i in range(4) if i != 2]
+
+
+@pytest.mark.parametrize("realtime", [False, True])
+def test_without_standby_from_start_or_in_real_time_tick_0_does_not_wait_for_a_standby(realtime):
+    sel = CommandSelector(["sliding", "adaptive"], "sliding", DT, U_MAX, realtime=realtime,
+                          standby_from_start=realtime)
+    _send(sel, 0, 0, [1e-4] * 4)
+    assert sel.missing_corners(0) == []
+
+
 def _two_sets_at_tick(k, standby_speaks=True):
     sel = CommandSelector(["sliding", "adaptive"], "sliding", DT, U_MAX)
     _send(sel, 0, k, [1e-4] * 4)

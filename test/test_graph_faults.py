@@ -543,8 +543,7 @@ def test_a_standby_node_retired_through_its_lifecycle_is_not_waited_for(tmp_path
             client = SwapClient(domain)
             try:
                 assert client.lifecycle("/adaptive/fr/strut_controller", 60.0) == "active"
-                # lockstep does not wait for a standby until it has spoken, which takes as long as
-                # its discovery: the evidence that it computes, not the plant's time
+                # a standby may lag the plant by standby_lag ticks: retired once it has computed KILL_AT
                 probe.wait_stamp("/adaptive/fr/valve_command", JointState, KILL_AT)
                 client.transition("/adaptive/fr/strut_controller", Transition.TRANSITION_DEACTIVATE, 20.0)
             finally:

@@ -88,7 +88,8 @@ def test_a_scheduled_swap_at_0_waits_for_the_new_set_and_applies(plants):
 
 
 def test_a_refused_scheduled_swap_is_in_the_status(plants):
-    node = plants("swap_at:='0.002:adaptive'", graph=STANDBY_GRAPH)
+    # a standby not waited for until it speaks (one that never does), so the swap's tick can come
+    node = plants("swap_at:='0.002:adaptive'", "standby_from_start:=false", graph=STANDBY_GRAPH)
     node.advance()
     for k in range(2):
         _speak(node, 0, k, [1e-5] * 4)
@@ -99,11 +100,17 @@ def test_a_refused_scheduled_swap_is_in_the_status(plants):
     assert "has not sent a command" in values["swap_refusals"][0]["reason"]
 
 
-def test_a_standby_started_unconfigured_does_not_hold_tick_0(plants):
+def test_tick_0_waits_for_the_graphs_standby_unless_told_it_may_start_unconfigured(plants):
     node = plants(graph=STANDBY_GRAPH)
     node.advance()
-    _speak(node, 0, 0, [1e-5] * 4)       # the standby never speaks
-    assert node.gate.k == 1
+    _speak(node, 0, 0, [1e-5] * 4)
+    assert node.gate.k == 0 and _waits_for_commands(node)   # the standby's commands of tick 0 too
+    _speak(node, 1, 0, [2e-5] * 4)
+    assert node.gate.k == 1 and node.status()[2]["controller_set"] == "sliding"
+    unconfigured = plants("standby_from_start:=false", graph=STANDBY_GRAPH)
+    unconfigured.advance()
+    _speak(unconfigured, 0, 0, [1e-5] * 4)                  # the standby never speaks
+    assert unconfigured.gate.k == 1
 
 
 def test_status_is_a_warning_while_a_fault_is_open_only(plants):

@@ -24,10 +24,13 @@ standby keeps up). A scheduled swap is checked when its tick is applied (the new
 chance to send that tick's commands); a refused one is kept in `refusals`. One swap at a time: a
 second one while one is pending is refused.
 
-A standby set is not waited for until it has sent a command for every corner (a set started
-unconfigured, to be activated later, costs nothing), nor while one of its nodes is lost (a set
-retired through its lifecycle, a killed one), and otherwise only when it falls more than
-`standby_lag` ticks behind.
+In lockstep with `standby_from_start`, tick 0 waits for the commands of every standby set the
+selector starts with (the graph's own, started with it), so each has spoken before the run goes
+on and is waited for from then on, the same ticks every run. Otherwise, and for a set that joins
+while the graph runs, a standby set is not waited for until it has sent a command for every
+corner (a set started unconfigured, to be activated later, costs nothing). It is not waited for
+while one of its nodes is lost (a set retired through its lifecycle, a killed one), and otherwise
+only when it falls more than `standby_lag` ticks behind.
 """
 
 import math
@@ -57,10 +60,10 @@ class CommandSelector:
 
     dt: control period [s]; u_max: valve saturation [m^3/s]; the watchdog settings are attributes
     (`missing_ticks_passive`, `stale_time`, `plausible_factor`, `standby_lag`) the node keeps
-    current."""
+    current; standby_from_start: lockstep's tick 0 waits for the standby sets of `sets` too."""
 
     def __init__(self, sets, selected, dt, u_max, realtime=False, missing_ticks_passive=5, stale_time=0.05,
-                 plausible_factor=10.0, standby_lag=20):
+                 plausible_factor=10.0, standby_lag=20, standby_from_start=False):
         self.sets = list(sets)
         self.selected = self.index(selected)
         self.dt, self.u_max, self.realtime = dt, u_max, realtime
@@ -71,6 +74,8 @@ class CommandSelector:
         self.flow = [[0.0] * N for _ in range(size)]
         self.at = [[-math.inf] * N for _ in range(size)]
         self.stale = [j != self.selected for j in range(size)]  # a standby counts once it has spoken
+        # tick 0 waits for these (not for a set that joins later): from then on they are not stale
+        self.from_start = [j for j in range(size) if j != self.selected] if standby_from_start and not realtime else []
         self.lost_at = [[None] * N for _ in range(size)]  # the tick a corner's node was lost at (None: it lives)
         self.received = {name: dict.fromkeys(CORNERS, 0) for name in self.sets}
         self.missing = [0] * N
@@ -143,11 +148,12 @@ class CommandSelector:
     def missing_corners(self, k):
         """Corners (set index, corner index) whose command stamped k lockstep still waits for:
         the selected set's corners that are not passive, and those of a set a swap is pending to
-        (at tick 0, or if it has spoken for every corner), whose nodes are not lost."""
-        sets = [self.selected]
+        (at tick 0, or if it has spoken for every corner), and at tick 0 the `from_start` sets,
+        whose nodes are not lost."""
+        sets = [self.selected] + (self.from_start if k == 0 else [])
         target = None if self.pending is None else self.pending["to"]
         # at tick 0 no set has spoken yet; later, a set that never spoke is not waited for (refused)
-        if target is not None and target != self.selected and (k == 0 or not self.stale[target]):
+        if target is not None and target not in sets and (k == 0 or not self.stale[target]):
             sets.append(target)
         return [(j, i) for j in sets for i in range(N)
                 if self.tick[j][i] != k and self.lost_at[j][i] is None and not (j == self.selected and self.passive[i])]

@@ -5,8 +5,10 @@ says so).
 Lockstep (default): tick k steps when the gate holds (1) the command stamped t_k of every corner
 of the selected set whose node is not lost, (2) road sample k+1, (3) an acknowledgement from the
 recorder of tick k - recorder_lag or later, (4) the commands of every standby set up to tick
-k - standby_lag (so a standby drops nothing and stays deterministic; one that has not yet sent a
-command for every corner, e.g. started unconfigured, or one with a lost node, is not waited for).
+k - standby_lag (so a standby drops nothing and stays deterministic): the graph's own standby
+sets from tick 0, which waits for their commands too (`standby_from_start`, the default); a set
+that joined the running graph, or any with `standby_from_start` off, only once it has sent a
+command for every corner (one started unconfigured costs nothing); a set with a lost node not.
 Nothing is decided by the wall clock: slow is waited for, however slow. A node is lost only on
 evidence (`lose`: the launcher saw its process exit, it left the graph, its lifecycle left the
 active state); its corner holds its last command, and after `missing_ticks_passive` ticks its

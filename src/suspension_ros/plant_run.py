@@ -148,6 +148,9 @@ def run_parameters(controllers):
               read_only=False),
         Param("swap_at", STR, "", "", "scheduled swaps, ';'-separated T:SET (sim time [s], set name)"),
         Param("standby_lag", INT, 20, "", "lockstep: ticks a standby set may lag behind", min=1, max=400),
+        Param("standby_from_start", BOOL, True, "", "lockstep: tick 0 waits for the graph's standby sets, which "
+              "are waited for from then on (false: each only once it has sent a command for every corner, as "
+              "a set that joins the running graph)"),
         Param("command_stale_time", FLOAT, 0.05, "s", "real time: age of the latest command after which a "
               "corner is passive (steady clock)", min=1e-4, max=60.0, read_only=False),
         Param("plausible_flow_factor", FLOAT, 10.0, "", "a command beyond this times u_max (or NaN, infinite) "

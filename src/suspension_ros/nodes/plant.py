@@ -83,7 +83,8 @@ class PlantNode(GraphNode):
             self.selector = CommandSelector(
                 names, self.param("controller_set") or names[0], dt, self.config.shared["valve.max_flow"], realtime,
                 missing_ticks_passive=self.param("missing_ticks_passive"), stale_time=self.param("command_stale_time"),
-                plausible_factor=self.param("plausible_flow_factor"), standby_lag=self.param("standby_lag"))
+                plausible_factor=self.param("plausible_flow_factor"), standby_lag=self.param("standby_lag"),
+                standby_from_start=self.param("standby_from_start"))
             schedule = swap_ticks(parse_swaps(self.param("swap_at")), names, dt, n)
         except (FaultSpecError, ValueError) as exc:
             raise SystemExit(f"{self.get_fully_qualified_name()}: {exc}") from None
