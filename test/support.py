@@ -4,8 +4,10 @@ the presets, and bags (a small real recording, message counts, recovery, copies)
 Imported as `from support import ...`: pytest puts test/ on the path (pyproject's `pythonpath`).
 """
 
+import fcntl
 import itertools
 import os
+import tempfile
 import threading
 import time
 import warnings
@@ -15,16 +17,35 @@ from suspension_config.loader import ConfigWarning, load_config
 
 # ---------------------------------------------------------------- ROS domains
 
-# one after another from a start of this session's own: the graphs of a session never share a
-# domain, and test sessions of others on the machine (localhost discovery sees them) most likely
-# start elsewhere
+# one after another from a start of this session's own, each held (a lock file) until the session
+# ends: the graphs of a session never share a domain, nor with another session on the machine
+# (localhost discovery sees its graphs too: a second worktree's tests, a CI run beside yours)
 _domains = itertools.count(os.getpid() * 3)
+_held = []
+DOMAINS = 101
+
+
+def domain_lock(domain_id):
+    """The lock file a test session holds while ROS domain `domain_id` is its own."""
+    return os.path.join(tempfile.gettempdir(), f"suspension-sil-test-domain-{domain_id}.lock")
 
 
 def domain():
-    """A ROS domain id (1..101) no other graph of this test session runs in. Tests take it through
-    conftest's `ros_domain` fixture, which makes them graph tests."""
-    return 1 + next(_domains) % 101
+    """A ROS domain id (1..101) no other graph of this test session, or of another one on this
+    machine, runs in. Tests take it through conftest's `ros_domain` fixture, which makes them
+    graph tests."""
+    for _ in range(DOMAINS):
+        candidate = 1 + next(_domains) % DOMAINS
+        lock = open(domain_lock(candidate), "w")
+        try:
+            fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)  # released when this process ends
+        except BlockingIOError:
+            lock.close()
+            continue
+        _held.append(lock)
+        return candidate
+    raise RuntimeError(f"every ROS domain 1..{DOMAINS} is held by test sessions on this machine "
+                       f"(lock files {domain_lock('N')})")
 
 
 # ---------------------------------------------------------------- DDS as the reference of CDR bytes

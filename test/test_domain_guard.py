@@ -9,6 +9,7 @@ import sys
 
 import pytest
 
+import support
 from support import Probe
 from suspension_ros.launch import free_domain
 
@@ -95,3 +96,15 @@ def test_a_domain_with_a_ros_node_is_not_free(ros_domain):
     finally:
         stray.terminate()
         stray.wait(timeout=10)
+
+
+def test_two_test_sessions_on_one_machine_never_share_a_ros_domain():
+    """A second session (a process of its own) whose next id is a domain this one holds takes
+    another."""
+    held = support.domain()
+    child = subprocess.run([sys.executable, "-c", "import itertools, support\n"
+                            f"support._domains = itertools.count({held - 1})\nprint(support.domain())"],
+                           env={**os.environ, "PYTHONPATH": os.path.dirname(support.__file__)},
+                           capture_output=True, text=True, timeout=60)
+    assert child.returncode == 0, child.stderr
+    assert int(child.stdout) != held and 1 <= int(child.stdout) <= support.DOMAINS
