@@ -1,6 +1,6 @@
-"""The launcher's stop: a child that ignores SIGINT and SIGTERM is killed and named, one that
-stops on SIGINT is not (a stop that hangs cannot hide behind the SIGKILL); a held node process
-starts on the launcher's go only."""
+"""The launcher's stop: a child that ignores SIGINT and SIGTERM is killed and named, its stacks in
+its log, one that stops on SIGINT is not (a stop that hangs cannot hide behind the SIGKILL); a
+held node process starts on the launcher's go only."""
 
 import subprocess
 import sys
@@ -9,13 +9,17 @@ from suspension_ros.launch import stop_all
 
 CHILD = """
 import signal, sys, time
+from suspension_ros.launch import stacks_on_signal
+stacks_on_signal()
 if sys.argv[1] == "stubborn":
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_IGN)
 else:
     signal.signal(signal.SIGINT, lambda *_: sys.exit(0))
 print("up", flush=True)
-time.sleep(120)
+def hanging_here():
+    time.sleep(120)
+hanging_here()
 """
 
 
@@ -24,7 +28,7 @@ def test_a_child_that_ignores_sigint_and_sigterm_is_killed_and_named(tmp_path):
     for name in ("/stubborn", "/polite"):
         log = open(tmp_path / f"{name[1:]}.log", "w")
         procs[name] = (subprocess.Popen([sys.executable, "-c", CHILD, name[1:]], stdout=subprocess.PIPE,
-                                        text=True), log)
+                                        stderr=log, text=True), log)
     for p, _ in procs.values():
         assert p.stdout.readline() == "up\n"   # its handlers are in place
     lines = []
@@ -33,6 +37,8 @@ def test_a_child_that_ignores_sigint_and_sigterm_is_killed_and_named(tmp_path):
     for p, _ in procs.values():
         p.stdout.close()
     assert len(lines) == 1 and "/stubborn" in lines[0] and "/polite" not in lines[0] and "killed" in lines[0], lines
+    assert "in hanging_here" in (tmp_path / "stubborn.log").read_text()   # where it hung
+    assert (tmp_path / "polite.log").read_text() == ""
 
 
 

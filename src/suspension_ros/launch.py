@@ -501,16 +501,31 @@ def _let_go(procs, line, wait=0.0):
             pass
 
 
+#: what a node process (`stacks_on_signal`) answers by writing every thread's Python stack to its
+#: stderr, its log: `stop_all` sends it to one that stopped on neither SIGINT nor SIGTERM
+STACKS_SIGNAL = signal.SIGUSR1
+
+
+def stacks_on_signal():
+    """Write every thread's stack to stderr on STACKS_SIGNAL. faulthandler writes from the signal
+    handler itself, so the log says where a process hangs even while its main thread is blocked
+    in C++ (DDS), where a Python handler would never run."""
+    import faulthandler
+    faulthandler.register(STACKS_SIGNAL, all_threads=True)
+
+
 def stop_all(procs, grace=5.0, echo=None):
-    """SIGINT every live child, then SIGTERM, then SIGKILL; waits for each (no zombies). A node
-    that needed SIGKILL is named through `echo`: a stop that hangs would hide behind it."""
-    for sig, wait in ((signal.SIGINT, grace), (signal.SIGTERM, 2.0), (signal.SIGKILL, 2.0)):
+    """SIGINT every live child, then SIGTERM, then STACKS_SIGNAL (its stacks into its log), then
+    SIGKILL; waits for each (no zombies). A node that needed SIGKILL is named through `echo`: a
+    stop that hangs would hide behind it."""
+    steps = ((signal.SIGINT, grace), (signal.SIGTERM, 2.0), (STACKS_SIGNAL, 0.5), (signal.SIGKILL, 2.0))
+    for sig, wait in steps:
         live = [p for p, _ in procs.values() if p.poll() is None]
         if not live:
             break
-        if sig == signal.SIGKILL and echo:
+        if sig == STACKS_SIGNAL and echo:
             echo(f"warning: {', '.join(n for n, (p, _) in procs.items() if p in live)} stopped neither on SIGINT "
-                 f"({grace:g} s) nor on SIGTERM (2 s): killed")
+                 f"({grace:g} s) nor on SIGTERM (2 s): killed (where it hung: the stacks at the end of its log)")
         for p in live:
             try:
                 p.send_signal(sig)
@@ -546,6 +561,7 @@ def composed_main(plan_path):
     classes = [getattr(importlib.import_module(spec.module), spec.node_class) for spec in plan]
     held_start(classes)
     ignore_keyboard_interrupt()
+    stacks_on_signal()
     fqns = [spec.fqn for spec in plan]
     # what an external node publishes goes through DDS: an in-process subscription would not hear it
     intraprocess.use(t.name for t in T.topics([s.fqn for s in everything])

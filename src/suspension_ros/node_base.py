@@ -40,6 +40,7 @@ from suspension_controller import registry
 from suspension_params import FLOAT, FLOAT4, INT, INT64_MAX, INT64_MIN, ROS_TYPE, STR, STR_LIST, Param
 
 from . import intraprocess
+from .launch import stacks_on_signal
 from .topics import (
     DIAGNOSTICS,
     LOST_NODES,
@@ -513,6 +514,7 @@ def main_for(cls, args=None):
     argv = list(sys.argv if args is None else args)
     held_start([cls])
     ignore_keyboard_interrupt()
+    stacks_on_signal()
     rclpy.init(args=argv)
     node = None
     code = 0
