@@ -14,6 +14,7 @@ import warnings
 from pathlib import Path
 
 from suspension_config.loader import ConfigWarning, load_config
+from suspension_ros.launch import FREE_DOMAINS
 
 # ---------------------------------------------------------------- ROS domains
 
@@ -22,7 +23,6 @@ from suspension_config.loader import ConfigWarning, load_config
 # (localhost discovery sees its graphs too: a second worktree's tests, a CI run beside yours)
 _domains = itertools.count(os.getpid() * 3)
 _held = []
-DOMAINS = 101
 
 
 def domain_lock(domain_id):
@@ -34,8 +34,8 @@ def domain():
     """A ROS domain id (1..101) no other graph of this test session, or of another one on this
     machine, runs in. Tests take it through conftest's `ros_domain` fixture, which makes them
     graph tests."""
-    for _ in range(DOMAINS):
-        candidate = 1 + next(_domains) % DOMAINS
+    for _ in range(FREE_DOMAINS):
+        candidate = 1 + next(_domains) % FREE_DOMAINS
         lock = open(domain_lock(candidate), "w")
         try:
             fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)  # released when this process ends
@@ -44,7 +44,7 @@ def domain():
             continue
         _held.append(lock)
         return candidate
-    raise RuntimeError(f"every ROS domain 1..{DOMAINS} is held by test sessions on this machine "
+    raise RuntimeError(f"every ROS domain 1..{FREE_DOMAINS} is held by test sessions on this machine "
                        f"(lock files {domain_lock('N')})")
 
 

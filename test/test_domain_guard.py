@@ -11,7 +11,7 @@ import pytest
 
 import support
 from support import Probe
-from suspension_ros.launch import free_domain
+from suspension_ros.launch import FREE_DOMAINS, free_domain
 
 STRAY = """
 import rclpy, sys
@@ -107,4 +107,4 @@ def test_two_test_sessions_on_one_machine_never_share_a_ros_domain():
                            env={**os.environ, "PYTHONPATH": os.path.dirname(support.__file__)},
                            capture_output=True, text=True, timeout=60)
     assert child.returncode == 0, child.stderr
-    assert int(child.stdout) != held and 1 <= int(child.stdout) <= support.DOMAINS
+    assert int(child.stdout) != held and 1 <= int(child.stdout) <= FREE_DOMAINS

@@ -151,6 +151,15 @@ class Watch:
         self.cleanup()
 
 
+def _statuses(bag):
+    """{node: [(level, message, values)] of each /diagnostics status it published, oldest first}."""
+    statuses = {}
+    for m in read_messages(bag, [T.DIAGNOSTICS]):
+        for st in m.message.status:
+            statuses.setdefault(st.name, []).append(T.diagnostic_status(st))
+    return statuses
+
+
 def _config(sets=()):
     return preset_config("paper", ["road_generator.kind=paper", "road_generator.seed=1", *sets])
 
@@ -396,10 +405,7 @@ def watchdog(tmp_path_factory, ros_domain):
             spare.wait(10)
             log.close()
     report = build_report(out / "run.mcap", config, "sliding", "lockstep", launched["nodes"], DURATION)
-    statuses = {}
-    for m in read_messages(out / "run.mcap", [T.DIAGNOSTICS]):
-        for st in m.message.status:
-            statuses.setdefault(st.name, []).append(T.diagnostic_status(st))
+    statuses = _statuses(out / "run.mcap")
     requests = [T.stamp_tick(m.message.header.stamp, int(DT * 1e9))
                 for m in read_messages(out / "run.mcap", [T.corner_topic("fr", T.REQUESTED_FORCE)])]
     return {"out": out, "launched": launched, "report": report, "kill_sim": kill_sim, "statuses": statuses,
@@ -562,9 +568,8 @@ def test_a_standby_node_retired_through_its_lifecycle_is_not_waited_for(tmp_path
     # it stopped when it was retired: a command of tick k needs the plant's state of tick k, and the
     # plant hears of the loss (from the launcher, after the node's transition) no earlier; the probe's
     # own /clock may lag the plant by ticks on a loaded machine, so the bound is the plant's word
-    heard = [T.diagnostic_status(st)[2]["tick"] for m in read_messages(tmp_path / "run.mcap", [T.DIAGNOSTICS])
-             for st in m.message.status if st.name == "/plant"
-             and any(e.startswith("/adaptive/fr/strut_controller:") for e in T.diagnostic_status(st)[2]["lost_nodes"])]
+    heard = [values["tick"] for _, _, values in _statuses(tmp_path / "run.mcap")["/plant"]
+             if any(e.startswith("/adaptive/fr/strut_controller:") for e in values["lost_nodes"])]
     assert heard and round(KILL_AT / DT) <= max(ticks) <= heard[0] < n
     road = scenario_road(config, DURATION)[None]
     active = run(config, "sliding", road)

@@ -159,15 +159,19 @@ def graph_plan(controller, duration, params_file, bag_path, realtime=False, comm
 MAX_DOMAIN_ID = 232
 
 
+#: domain ids 1..FREE_DOMAINS are those a run (or a test) takes for itself
+FREE_DOMAINS = 101
+
+
 def free_domain(start=None):
-    """A domain id within 1..101 (ROS 2's safe range on Linux) where no DDS participant of this
+    """A domain id within 1..FREE_DOMAINS (ROS 2's safe range on Linux) where no DDS participant of this
     machine is: Fast DDS binds the unicast discovery port 7410 + 250 d + 2 i for participant i of
     domain d, so a domain whose ports all bind is free. Starts at a place from the PID, so that two
     launchers starting together most likely try different domains."""
     import socket
     start = os.getpid() if start is None else start
-    for j in range(101):
-        d = 1 + (start + j) % 101
+    for j in range(FREE_DOMAINS):
+        d = 1 + (start + j) % FREE_DOMAINS
         free = True
         for i in range(120):
             with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as sock:
